@@ -1,0 +1,61 @@
+# INUS — the single entry point for developers, CI and operators.
+# `make demo` starts the whole platform with simulated assets; `make test` runs the whole suite.
+
+SHELL := /bin/bash
+PYTHON ?= python3
+VENV := .venv
+PY := $(VENV)/bin/python
+STAMP := $(VENV)/.installed
+APT_PACKAGES := mosquitto libusb-1.0-0 chromium chromium-driver
+
+.PHONY: help venv system-deps test test-unit test-integration lint format typecheck schemas demo bench webui clean
+
+help:  ## List the targets
+	@grep -E '^[a-z-]+:.*## ' $(MAKEFILE_LIST) | awk -F':.*## ' '{printf "  %-18s %s\n", $$1, $$2}'
+
+$(STAMP): pyproject.toml
+	test -x $(PY) || $(PYTHON) -m venv $(VENV)
+	$(PY) -m pip install --quiet --upgrade pip
+	$(PY) -m pip install --quiet -e '.[dev]'
+	touch $(STAMP)
+
+venv: $(STAMP)  ## Create the virtual environment and install the project
+
+system-deps:  ## Install the Debian packages the tests need (when missing and when root)
+	@missing=$$(for p in $(APT_PACKAGES); do dpkg -s $$p >/dev/null 2>&1 || echo $$p; done); \
+	if [ -n "$$missing" ]; then \
+	  if [ "$$(id -u)" = 0 ]; then apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq $$missing; \
+	  else echo "missing Debian packages: $$missing (run: sudo apt-get install $$missing)"; exit 1; fi; \
+	fi
+
+webui: $(STAMP)  ## Build the web workstation (npm) into webui/dist
+	@if [ -f webui/package.json ]; then cd webui && npm ci --no-audit --no-fund && npm run build; fi
+
+test: system-deps $(STAMP) webui  ## Run the whole test suite
+	$(PY) -m pytest -q
+
+test-unit: $(STAMP)  ## Run the unit tests only
+	$(PY) -m pytest -q tests/unit
+
+lint: $(STAMP)  ## ruff check and format check
+	$(VENV)/bin/ruff check .
+	$(VENV)/bin/ruff format --check .
+
+format: $(STAMP)  ## Format the code
+	$(VENV)/bin/ruff format .
+	$(VENV)/bin/ruff check --fix .
+
+typecheck: $(STAMP)  ## mypy over shared/ and services/
+	$(VENV)/bin/mypy
+
+schemas: $(STAMP)  ## Regenerate docs/schemas/*.json and docs/topics.md from the contracts
+	$(PY) -m shared.contracts.docgen docs
+
+demo: $(STAMP) webui  ## Start the whole platform with simulated assets on embedded defaults
+	$(PY) -m services.stack
+
+bench: $(STAMP)  ## Run every benchmark (each prints one JSON object)
+	@for b in bench/*.py; do echo "== $$b"; $(PY) $$b || exit 1; done
+
+clean:  ## Remove the virtual environment and build outputs
+	rm -rf $(VENV) webui/dist webui/node_modules .pytest_cache .mypy_cache .ruff_cache

@@ -1,0 +1,1 @@
+"""INUS shared library: message contracts, the MQTT bus, geometry and protocols."""

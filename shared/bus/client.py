@@ -1,0 +1,360 @@
+"""The bus: one MQTT v5 connection with validated publish/subscribe, presence and dead letters."""
+
+from __future__ import annotations
+
+import base64
+import logging
+import re
+import ssl
+import threading
+import time
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+import paho.mqtt.client as mqtt
+from paho.mqtt.enums import CallbackAPIVersion
+from paho.mqtt.packettypes import PacketTypes
+from paho.mqtt.properties import Properties
+from paho.mqtt.subscribeoptions import SubscribeOptions
+
+from shared.bus.config import BusSettings
+from shared.bus.delivery import Delivery, RejectedMessage, TransientError, decode, qos_for, retain_for
+from shared.bus.lanes import Inbound, Lane
+from shared.bus.presence import Presence
+from shared.contracts import topics
+from shared.contracts.base import Message
+from shared.contracts.deadletter import MAX_KEPT_BYTES, DeadLetter
+from shared.contracts.frames import FrameHeader, encode_frame
+from shared.contracts.registry import model_for
+from shared.contracts.topics import TopicKind
+from shared.contracts.usv import LidarScanHeader, encode_scan
+
+logger = logging.getLogger(__name__)
+
+Handler = Callable[[Delivery], None]
+_LOSSY_KINDS = (TopicKind.FRAMES, TopicKind.LIDAR_SCANS)
+_CLIENT_ID = re.compile(r"[^A-Za-z0-9_-]")
+
+
+@dataclass(frozen=True, slots=True)
+class _Subscription:
+    topic_filter: str
+    subscribe_to: str
+    handler: Handler
+    qos: int
+    lane: Lane
+
+
+class Bus:
+    """A service's connection to the broker.
+
+    - reconnects with bounded backoff and resubscribes by itself;
+    - consumers keep a persistent session (``clean_start`` off, session expiry), so what was
+      published while they were away is delivered when they return;
+    - QoS 1 messages are acknowledged only after their handler returned (a handler raising
+      :class:`TransientError` is retried with backoff, unacknowledged, until it succeeds);
+    - a payload that fails validation, or a handler that fails, is logged, counted and republished
+      on the service's dead-letter topic with the reason; the service goes on;
+    - binary QoS 0 streams (frames, scans) are buffered per subscription and the oldest dropped
+      (and counted) when a handler falls behind.
+    """
+
+    def __init__(
+        self,
+        settings: BusSettings,
+        *,
+        service: str,
+        instance: str = "0",
+        presence: Presence | None = None,
+        persistent: bool = True,
+        client_id: str | None = None,
+    ) -> None:
+        self.settings = settings
+        self.service = topics.check_name(service, "service")
+        self.instance = topics.check_name(instance, "instance")
+        self.presence = presence if presence is not None else Presence.for_service(service, instance)
+        self._persistent = persistent
+        self._subs: list[_Subscription] = []
+        self._lock = threading.Lock()
+        self._counters: dict[str, int] = {
+            "received": 0,
+            "handled": 0,
+            "rejected": 0,
+            "handler_errors": 0,
+            "retries": 0,
+            "published": 0,
+            "oversized": 0,
+        }
+        self._generation = 0
+        self._connected = threading.Event()
+        self._stopping = threading.Event()
+        self._started = False
+        self.last_error: str | None = None
+        self._reliable = Lane("reliable", self._work)
+        self._client = self._make_client(client_id or _CLIENT_ID.sub("_", f"{service}-{instance}"))
+
+    # --- lifecycle ----------------------------------------------------------------------------
+
+    def _make_client(self, client_id: str) -> mqtt.Client:
+        client = mqtt.Client(
+            callback_api_version=CallbackAPIVersion.VERSION2,
+            client_id=client_id,
+            protocol=mqtt.MQTTv5,
+            manual_ack=True,
+        )
+        user, password = self.settings.credentials()
+        if user is not None:
+            client.username_pw_set(user, password)
+        if self.settings.tls:
+            client.tls_set(ca_certs=self.settings.ca_file, cert_reqs=ssl.CERT_REQUIRED)
+        client.reconnect_delay_set(self.settings.reconnect_min_s, self.settings.reconnect_max_s)
+        client.max_queued_messages_set(0)
+        client.max_inflight_messages_set(self.settings.receive_maximum)
+        if self.presence is not None:
+            topic, message = self.presence.offline()
+            client.will_set(topic, message.to_json(), qos=1, retain=True)
+        client.on_connect = self._on_connect
+        client.on_disconnect = self._on_disconnect
+        client.on_message = self._on_message
+        return client
+
+    def start(self) -> Bus:
+        """Connect in the background; returns at once (see :meth:`wait_connected`)."""
+        if self._started:
+            return self
+        self._started = True
+        props = Properties(PacketTypes.CONNECT)
+        props.ReceiveMaximum = self.settings.receive_maximum
+        props.MaximumPacketSize = self.settings.max_payload_bytes + 64 * 1024
+        if self._persistent:
+            props.SessionExpiryInterval = self.settings.session_expiry_s
+        self._client.connect_async(
+            self.settings.host,
+            self.settings.port,
+            keepalive=self.settings.keepalive_s,
+            clean_start=not self._persistent,
+            properties=props,
+        )
+        self._client.loop_start()
+        return self
+
+    def wait_connected(self, timeout: float = 10.0) -> bool:
+        """Block until connected (and subscribed), or until ``timeout``; returns whether connected."""
+        return self._connected.wait(timeout)
+
+    @property
+    def connected(self) -> bool:
+        """Whether the connection is up now."""
+        return self._connected.is_set()
+
+    def stop(self, timeout: float = 5.0) -> None:
+        """Say offline, disconnect and stop the workers."""
+        if self._stopping.is_set():
+            return
+        self._stopping.set()
+        if self.presence is not None and self.connected:
+            topic, message = self.presence.offline()
+            info = self._client.publish(topic, message.to_json(), qos=1, retain=True)
+            info.wait_for_publish(min(timeout, 2.0))
+        self._client.disconnect()
+        self._client.loop_stop()
+        self._reliable.stop(timeout)
+        for sub in self._subs:
+            if sub.lane is not self._reliable:
+                sub.lane.stop(timeout)
+        self._connected.clear()
+
+    def __enter__(self) -> Bus:
+        return self.start()
+
+    def __exit__(self, *exc: object) -> None:
+        self.stop()
+
+    # --- publishing ---------------------------------------------------------------------------
+
+    def publish(
+        self, topic: str, message: Message, *, qos: int | None = None, retain: bool | None = None
+    ) -> mqtt.MQTTMessageInfo:
+        """Publish a contract message on a topic of the tree; the model must match the topic."""
+        parsed = topics.parse(topics.validate_publish_topic(topic))
+        expected = model_for(parsed.kind, parsed.command)
+        if not isinstance(message, expected):
+            raise TypeError(f"{topic} carries {expected.__name__}, not {type(message).__name__}")
+        return self._publish_bytes(
+            topic,
+            message.to_json(),
+            qos_for(parsed.kind) if qos is None else qos,
+            retain_for(parsed.kind) if retain is None else retain,
+        )
+
+    def publish_frame(self, header: FrameHeader, image: bytes) -> mqtt.MQTTMessageInfo:
+        """Publish an analysis frame (header + encoded image in one binary message, QoS 0)."""
+        topic = topics.frames(header.frame.asset, header.frame.camera)
+        return self._publish_bytes(topic, encode_frame(header, image), 0, False)
+
+    def publish_scan(self, header: LidarScanHeader, points: np.ndarray) -> mqtt.MQTTMessageInfo:
+        """Publish a LiDAR scan (header + float32 points in one binary message, QoS 0)."""
+        topic = topics.lidar_scans(header.asset, header.sensor)
+        return self._publish_bytes(topic, encode_scan(header, points), 0, False)
+
+    def _publish_bytes(self, topic: str, payload: bytes, qos: int, retain: bool) -> mqtt.MQTTMessageInfo:
+        if len(payload) > self.settings.max_payload_bytes:
+            raise ValueError(f"payload of {len(payload)} bytes exceeds {self.settings.max_payload_bytes}")
+        info = self._client.publish(topic, payload, qos=qos, retain=retain)
+        self._count("published")
+        return info
+
+    # --- subscribing --------------------------------------------------------------------------
+
+    def subscribe(self, topic_filter: str, handler: Handler, *, share_group: str | None = None) -> None:
+        """Call ``handler`` with each validated message on ``topic_filter``.
+
+        With ``share_group``, workers of the same group split the messages (MQTT v5 shared
+        subscription). Binary streams (frames, scans) are subscribed with QoS 0 and may be dropped
+        when the handler falls behind; everything else with QoS 1, never dropped.
+        """
+        topics.validate_filter(topic_filter)
+        lossy = _is_lossy(topic_filter)
+        lane = Lane(f"lossy-{len(self._subs)}", self._work, self.settings.frame_buffer) if lossy else self._reliable
+        target = topics.shared(share_group, topic_filter) if share_group else topic_filter
+        sub = _Subscription(topic_filter, target, handler, 0 if lossy else 1, lane)
+        with self._lock:
+            self._subs.append(sub)
+        if self.connected:
+            self._client.subscribe(target, options=SubscribeOptions(qos=sub.qos, retainHandling=1))
+
+    # --- callbacks (network thread) -----------------------------------------------------------
+
+    def _on_connect(self, client: mqtt.Client, _u: Any, flags: Any, reason: Any, _p: Any) -> None:
+        if reason.is_failure:
+            self.last_error = f"connection refused: {reason}"
+            logger.warning("%s: broker refused the connection: %s", self.service, reason)
+            return
+        self._generation += 1
+        with self._lock:
+            subs = list(self._subs)
+        if subs:
+            client.subscribe([(s.subscribe_to, SubscribeOptions(qos=s.qos, retainHandling=1)) for s in subs])
+        if self.presence is not None:
+            topic, message = self.presence.online()
+            client.publish(topic, message.to_json(), qos=1, retain=True)
+        self.last_error = None
+        self._connected.set()
+        logger.info("%s: connected to %s:%s", self.service, self.settings.host, self.settings.port)
+
+    def _on_disconnect(self, _c: mqtt.Client, _u: Any, _f: Any, reason: Any, _p: Any) -> None:
+        self._connected.clear()
+        if not self._stopping.is_set():
+            self.last_error = f"disconnected: {reason}"
+            logger.warning("%s: disconnected (%s); reconnecting", self.service, reason)
+
+    def _on_message(self, _c: mqtt.Client, _u: Any, msg: mqtt.MQTTMessage) -> None:
+        self._count("received")
+        with self._lock:
+            matches = [s for s in self._subs if mqtt.topic_matches_sub(s.topic_filter, msg.topic)]
+        if not matches:
+            self._ack(msg.mid, msg.qos, self._generation)
+            return
+        by_lane: dict[int, list[_Subscription]] = {}
+        for sub in matches:
+            by_lane.setdefault(id(sub.lane), []).append(sub)
+        for subs in by_lane.values():
+            subs[0].lane.put(
+                Inbound(
+                    topic=msg.topic,
+                    payload=bytes(msg.payload),
+                    qos=msg.qos,
+                    mid=msg.mid,
+                    retained=bool(msg.retain),
+                    generation=self._generation,
+                    received_at=time.time(),
+                    handlers=tuple(s.handler for s in subs),
+                )
+            )
+
+    # --- workers ------------------------------------------------------------------------------
+
+    def _work(self, item: Inbound) -> None:
+        if len(item.payload) > self.settings.max_payload_bytes:
+            self._count("oversized")
+            self._reject(item, f"payload of {len(item.payload)} bytes exceeds the size limit")
+            return
+        try:
+            delivery = decode(item.topic, item.payload, item.retained, item.received_at)
+        except RejectedMessage as exc:
+            self._reject(item, str(exc))
+            return
+        for handler in item.handlers:
+            if not self._run_handler(handler, delivery, item):
+                return  # stopping while retrying: leave it unacknowledged for redelivery
+        self._count("handled")
+        self._ack(item.mid, item.qos, item.generation)
+
+    def _run_handler(self, handler: Handler, delivery: Delivery, item: Inbound) -> bool:
+        delay = 0.05
+        while True:
+            try:
+                handler(delivery)
+                return True
+            except TransientError as exc:
+                self._count("retries")
+                logger.warning("%s: %s not handled yet (%s); retrying in %.2fs", self.service, item.topic, exc, delay)
+                if self._stopping.wait(delay):
+                    return False
+                delay = min(delay * 2, 5.0)
+            except Exception as exc:
+                self._count("handler_errors")
+                logger.exception("%s: handler failed on %s", self.service, item.topic)
+                self._dead_letter(item, f"handler error: {type(exc).__name__}: {exc}")
+                return True
+
+    def _reject(self, item: Inbound, reason: str) -> None:
+        self._count("rejected")
+        logger.warning("%s: rejected message on %s: %s", self.service, item.topic, reason)
+        self._dead_letter(item, reason)
+        self._ack(item.mid, item.qos, item.generation)
+
+    def _dead_letter(self, item: Inbound, reason: str) -> None:
+        if item.topic.startswith(f"{topics.PREFIX}/deadletter/"):
+            return  # never dead-letter a dead letter
+        letter = DeadLetter(
+            service=self.service,
+            topic=item.topic[:1024],
+            reason=reason[:4000],
+            payload_size=len(item.payload),
+            payload_head_b64=base64.b64encode(item.payload[:MAX_KEPT_BYTES]).decode(),
+        )
+        self._client.publish(topics.dead_letter(self.service), letter.to_json(), qos=1)
+
+    def _ack(self, mid: int, qos: int, generation: int) -> None:
+        # An id from an earlier connection means nothing now; the broker redelivers that message.
+        if qos > 0 and generation == self._generation:
+            self._client.ack(mid, qos)
+
+    # --- figures ------------------------------------------------------------------------------
+
+    def _count(self, name: str, n: int = 1) -> None:
+        with self._lock:
+            self._counters[name] += n
+
+    def stats(self) -> dict[str, int]:
+        """Counters since start: received, handled, rejected, dropped, published..."""
+        with self._lock:
+            out = dict(self._counters)
+            subs = list(self._subs)
+        out["dropped"] = sum(s.lane.dropped for s in subs if s.lane is not self._reliable)
+        out["queued"] = len(self._reliable) + sum(len(s.lane) for s in subs if s.lane is not self._reliable)
+        return out
+
+
+def _is_lossy(topic_filter: str) -> bool:
+    """Whether a filter selects a binary QoS 0 stream (frames or LiDAR scans), judged by its levels."""
+    if "#" in topic_filter:
+        return False
+    try:
+        kind = topics.parse(topic_filter.replace("+", "any")).kind
+    except topics.TopicError:
+        return False
+    return kind in _LOSSY_KINDS

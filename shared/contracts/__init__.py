@@ -1,0 +1,1 @@
+"""Message contracts: the topic tree and one pydantic v2 model per payload."""
