@@ -84,7 +84,7 @@ class GimbalAttitude(Model):
 class CameraState(Model):
     """Zoom and field of view of a camera."""
 
-    zoom: float = Field(default=1.0, ge=1.0, le=200.0, title="Zoom factor (1 = widest)")
+    zoom: float | None = Field(default=None, ge=1.0, le=200.0, title="Zoom factor (1 = widest; None: not reported)")
     hfov_deg: Degrees | None = Field(default=None, gt=0, lt=180, title="Horizontal field of view (deg)")
     vfov_deg: Degrees | None = Field(default=None, gt=0, lt=180, title="Vertical field of view (deg)")
 
@@ -93,7 +93,7 @@ class Pose(Model):
     """Where a sensor is and where it looks, at one instant."""
 
     position: GeoPosition = Field(title="Platform position")
-    platform: Attitude = Field(title="Platform attitude")
+    platform: Attitude | None = Field(default=None, title="Platform attitude (None: not reported)")
     gimbal: GimbalAttitude | None = Field(default=None, title="Gimbal attitude (None: camera fixed to the body)")
     camera: CameraState | None = Field(default=None, title="Camera zoom and field of view")
     velocity: VelocityNED | None = Field(default=None, title="Platform velocity")

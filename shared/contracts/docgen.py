@@ -56,9 +56,7 @@ def topics_markdown() -> str:
         retained = "yes" if spec.retain else "no"
         lines.append(f"| `{spec.pattern}` | {payload} | {spec.qos} | {retained} | {spec.description} |")
     kinds = ", ".join(f"`{k.value}`" for k in COMMAND_MODELS)
-    lines.append(
-        f"| `{COMMAND_PATTERN}` | one model per kind ({kinds}) | {COMMAND_QOS} | no | Operator commands. |"
-    )
+    lines.append(f"| `{COMMAND_PATTERN}` | one model per kind ({kinds}) | {COMMAND_QOS} | no | Operator commands. |")
     lines += ["", "## Examples", ""]
     for spec in TOPICS.values():
         lines += [f"### `{spec.pattern}` — {spec.model.__name__}", ""]

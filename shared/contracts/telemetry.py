@@ -28,8 +28,12 @@ class Telemetry(Message):
     sample_time: AwareDatetime = Field(title="When the sample was measured (UTC)")
     source: TelemetrySource = Field(title="Protocol the sample came from")
     position: GeoPosition = Field(title="Platform position")
-    platform: Attitude = Field(title="Platform attitude relative to true north and local level")
+    platform: Attitude | None = Field(
+        default=None, title="Platform attitude relative to true north and local level (None: not reported)"
+    )
     gimbal: GimbalAttitude | None = Field(default=None, title="Gimbal attitude")
     camera: CameraState | None = Field(default=None, title="Camera zoom and field of view")
     velocity: VelocityNED | None = Field(default=None, title="Platform velocity")
     home_alt_m: float | None = Field(default=None, title="Home altitude above the ellipsoid (m), when known")
+    frame_center: GeoPosition | None = Field(default=None, title="Ground point at the image centre, when reported")
+    slant_range_m: float | None = Field(default=None, ge=0, title="Distance from the sensor to the frame centre (m)")

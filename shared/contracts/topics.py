@@ -9,6 +9,7 @@ from __future__ import annotations
 import re
 from dataclasses import dataclass
 from enum import StrEnum
+from functools import lru_cache
 
 ROOT = "inus"
 VERSION = "v1"
@@ -55,6 +56,7 @@ def check_name(value: str, what: str = "name") -> str:
     return value
 
 
+@lru_cache(maxsize=8192)
 def validate_publish_topic(topic: str) -> str:
     """Refuse wildcards, empty levels and topics outside the tree, as a broker would on publish."""
     if not topic or "+" in topic or "#" in topic or "\x00" in topic:
@@ -197,8 +199,9 @@ class ParsedTopic:
     command: CommandKind | None = None
 
 
+@lru_cache(maxsize=8192)
 def parse(topic: str) -> ParsedTopic:
-    """Parse a concrete topic of the tree, raising :class:`TopicError` for anything else."""
+    """Parse a concrete topic of the tree, raising :class:`TopicError` for anything else (cached)."""
     parts = topic.split("/")
     if len(parts) < 3 or parts[0] != ROOT or parts[1] != VERSION:
         raise TopicError(f"topic {topic!r} is not under {PREFIX}/")

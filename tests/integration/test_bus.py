@@ -1,0 +1,275 @@
+"""The bus library against a real Mosquitto: validation, dead letters, retries, sessions, presence, sharing."""
+
+from __future__ import annotations
+
+import json
+import threading
+import time
+from collections.abc import Callable, Iterator
+from datetime import UTC, datetime
+
+import paho.mqtt.client as mqtt
+import pytest
+from paho.mqtt.enums import CallbackAPIVersion
+
+from shared.bus import Bus, BusSettings, Delivery, TransientError
+from shared.contracts import topics
+from shared.contracts.assets import Availability, ServiceAvailability
+from shared.contracts.common import Attitude, GeoPosition
+from shared.contracts.deadletter import DeadLetter
+from shared.contracts.examples import FRAME
+from shared.contracts.frames import FrameHeader
+from shared.contracts.telemetry import Telemetry, TelemetrySource
+from shared.contracts.topics import TopicKind
+
+pytestmark = pytest.mark.broker
+
+BusFactory = Callable[..., Bus]
+
+
+def telemetry(asset: str = "uav1", n: int = 0) -> Telemetry:
+    return Telemetry(
+        asset=asset,
+        sample_time=datetime.now(UTC),
+        source=TelemetrySource.SIM,
+        position=GeoPosition(lat=37.9, lon=23.6, alt_m=100 + n),
+        platform=Attitude(yaw_deg=0, pitch_deg=0, roll_deg=0),
+    )
+
+
+def wait_until(predicate: Callable[[], bool], timeout: float = 5.0) -> bool:
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        if predicate():
+            return True
+        time.sleep(0.02)
+    return predicate()
+
+
+class Collector:
+    """A handler that records deliveries."""
+
+    def __init__(self) -> None:
+        self.items: list[Delivery] = []
+        self.lock = threading.Lock()
+
+    def __call__(self, delivery: Delivery) -> None:
+        with self.lock:
+            self.items.append(delivery)
+
+    def __len__(self) -> int:
+        return len(self.items)
+
+
+@pytest.fixture
+def make_bus(service_bus_settings: BusSettings) -> Iterator[BusFactory]:
+    made: list[Bus] = []
+
+    def factory(instance: str, *, start: bool = True, **kwargs: object) -> Bus:
+        bus = Bus(service_bus_settings, service=kwargs.pop("service", "tester"), instance=instance, **kwargs)  # type: ignore[arg-type]
+        made.append(bus)
+        if start:
+            bus.start()
+            assert bus.wait_connected(10), bus.last_error
+        return bus
+
+    yield factory
+    for bus in made:
+        bus.stop()
+
+
+def raw_client(settings: BusSettings, name: str) -> mqtt.Client:
+    client = mqtt.Client(callback_api_version=CallbackAPIVersion.VERSION2, client_id=name, protocol=mqtt.MQTTv5)
+    user, password = settings.credentials()
+    client.username_pw_set(user, password)
+    connected = threading.Event()
+    client.on_connect = lambda *_a: connected.set()
+    client.connect(settings.host, settings.port)
+    client.loop_start()
+    assert connected.wait(10)
+    return client
+
+
+def test_publish_and_receive_a_validated_model(make_bus: BusFactory) -> None:
+    got = Collector()
+    sub = make_bus("sub1")
+    sub.subscribe(topics.Filters.TELEMETRY, got)
+    time.sleep(0.2)
+    pub = make_bus("pub1", persistent=False)
+    sent = telemetry()
+    pub.publish(topics.telemetry("uav1"), sent)
+    assert wait_until(lambda: len(got) == 1)
+    delivery = got.items[0]
+    assert delivery.message == sent
+    assert delivery.parsed.kind is TopicKind.TELEMETRY and delivery.parsed.asset == "uav1"
+
+
+def test_publishing_the_wrong_model_or_a_wildcard_is_refused(make_bus: BusFactory) -> None:
+    pub = make_bus("pub2", persistent=False)
+    with pytest.raises(TypeError):
+        pub.publish(topics.detections("uav1", "rgb"), telemetry())
+    with pytest.raises(topics.TopicError):
+        pub.publish(topics.Filters.TELEMETRY, telemetry())
+
+
+def test_invalid_payloads_are_counted_dead_lettered_and_the_service_goes_on(
+    make_bus: BusFactory, service_bus_settings: BusSettings
+) -> None:
+    got, letters = Collector(), Collector()
+    sub = make_bus("sub3", service="victim")
+    sub.subscribe(topics.Filters.TELEMETRY, got)
+    watcher = make_bus("watch3")
+    watcher.subscribe(topics.dead_letter("victim"), letters)
+    time.sleep(0.3)
+    raw = raw_client(service_bus_settings, "raw3")
+    try:
+        extra_field = json.dumps({**json.loads(telemetry().to_json()), "x": 1}).encode()
+        for bad in (b"not json", b'{"asset": "uav1"}', extra_field):
+            raw.publish(topics.telemetry("uav1"), bad, qos=1).wait_for_publish(5)
+        other = telemetry(asset="uav2")  # payload asset contradicts the topic
+        raw.publish(topics.telemetry("uav1"), other.to_json(), qos=1).wait_for_publish(5)
+        raw.publish(topics.telemetry("uav1"), telemetry().to_json(), qos=1).wait_for_publish(5)
+    finally:
+        raw.loop_stop()
+    assert wait_until(lambda: len(got) == 1 and len(letters) == 4)
+    assert sub.stats()["rejected"] == 4
+    reasons = [d.message.reason for d in letters.items if isinstance(d.message, DeadLetter)]
+    assert any("does not match topic" in r for r in reasons)
+    assert any("Extra inputs are not permitted" in r for r in reasons)
+
+
+def test_a_failing_handler_is_dead_lettered_and_later_messages_still_flow(make_bus: BusFactory) -> None:
+    seen: list[float] = []
+
+    def handler(delivery: Delivery) -> None:
+        assert isinstance(delivery.message, Telemetry)
+        seen.append(delivery.message.position.alt_m)
+        if delivery.message.position.alt_m == 100:
+            raise RuntimeError("boom")
+
+    sub = make_bus("sub4")
+    sub.subscribe(topics.Filters.TELEMETRY, handler)
+    time.sleep(0.2)
+    pub = make_bus("pub4", persistent=False)
+    for n in range(3):
+        pub.publish(topics.telemetry("uav1"), telemetry(n=n))
+    assert wait_until(lambda: len(seen) == 3)
+    assert sub.stats()["handler_errors"] == 1
+
+
+def test_transient_errors_are_retried_until_the_message_is_handled(make_bus: BusFactory) -> None:
+    attempts: list[str] = []
+
+    def flaky(delivery: Delivery) -> None:
+        attempts.append(delivery.message.id)
+        if len(attempts) < 4:
+            raise TransientError("database down")
+
+    sub = make_bus("sub5")
+    sub.subscribe(topics.Filters.TELEMETRY, flaky)
+    time.sleep(0.2)
+    pub = make_bus("pub5", persistent=False)
+    sent = telemetry()
+    pub.publish(topics.telemetry("uav1"), sent)
+    assert wait_until(lambda: len(attempts) >= 4)
+    assert set(attempts) == {sent.id}
+    assert sub.stats()["retries"] == 3 and sub.stats()["handled"] == 1
+
+
+def test_a_persistent_consumer_gets_what_was_published_while_it_was_away(make_bus: BusFactory) -> None:
+    first = Collector()
+    sub = make_bus("durable", start=False)
+    sub.subscribe(topics.Filters.TELEMETRY, first)
+    sub.start()
+    assert sub.wait_connected(10)
+    time.sleep(0.2)
+    sub.stop()
+    pub = make_bus("pub6", persistent=False)
+    sent = [telemetry(n=n) for n in range(5)]
+    for message in sent:
+        pub.publish(topics.telemetry("uav1"), message).wait_for_publish(5)
+    again = Collector()
+    back = make_bus("durable", start=False)
+    back.subscribe(topics.Filters.TELEMETRY, again)
+    back.start()
+    assert wait_until(lambda: len(again) == 5)
+    assert [d.message.id for d in again.items] == [m.id for m in sent]
+
+
+def test_presence_is_retained_and_the_last_will_says_offline(make_bus: BusFactory) -> None:
+    states = Collector()
+    topic = topics.service_availability("tester", "mortal")
+    mortal = make_bus("mortal")
+    watcher = make_bus("watch7")
+    watcher.subscribe(topic, states)
+    assert wait_until(lambda: len(states) >= 1)
+    first = states.items[0].message
+    assert isinstance(first, ServiceAvailability) and first.state is Availability.ONLINE
+    assert states.items[0].retained
+    assert not any(d.message.state is Availability.OFFLINE for d in states.items)  # type: ignore[attr-defined]
+    mortal._client.socket().close()  # the connection dies without DISCONNECT: the broker sends the will
+    assert wait_until(lambda: any(d.message.state is Availability.OFFLINE for d in states.items), 10)  # type: ignore[attr-defined]
+
+
+def test_shared_subscription_splits_work_without_duplicates(make_bus: BusFactory) -> None:
+    a, b = Collector(), Collector()
+    for name, got in (("wa", a), ("wb", b)):
+        worker = make_bus(name, start=False)
+        worker.subscribe(topics.Filters.TELEMETRY, got, share_group="workers")
+        worker.start()
+        assert worker.wait_connected(10)
+    time.sleep(0.3)
+    pub = make_bus("pub8", persistent=False)
+    sent = [telemetry(n=n) for n in range(200)]
+    for message in sent:
+        pub.publish(topics.telemetry("uav1"), message)
+    assert wait_until(lambda: len(a) + len(b) == 200, 10)
+    ids_a = {d.message.id for d in a.items}
+    ids_b = {d.message.id for d in b.items}
+    assert not ids_a & ids_b and ids_a | ids_b == {m.id for m in sent}
+    assert len(a) > 20 and len(b) > 20
+
+
+def test_a_slow_frame_consumer_drops_and_counts_frames(make_bus: BusFactory) -> None:
+    handled: list[int] = []
+
+    def slow(delivery: Delivery) -> None:
+        assert isinstance(delivery.message, FrameHeader) and delivery.data == b"\xff\xd8jpeg"
+        handled.append(delivery.message.frame.seq)
+        time.sleep(0.05)
+
+    sub = make_bus("slowpoke")
+    sub.subscribe(topics.Filters.FRAMES, slow)
+    time.sleep(0.2)
+    pub = make_bus("cam9", persistent=False)
+    for seq in range(100):
+        header = FrameHeader(frame=FRAME.model_copy(update={"seq": seq}))
+        pub.publish_frame(header, b"\xff\xd8jpeg")
+    assert wait_until(lambda: sub.stats()["dropped"] + len(handled) == 100, 10)
+    stats = sub.stats()
+    assert stats["dropped"] > 50 and stats["queued"] <= sub.settings.frame_buffer
+    assert handled == sorted(handled) and handled[-1] == 99
+
+
+def test_size_limit_on_publish_and_on_receive(service_bus_settings: BusSettings) -> None:
+    small = service_bus_settings.model_copy(update={"max_payload_bytes": 4096})
+    got = Collector()
+    sub = Bus(small, service="tester", instance="small")
+    sub.subscribe(topics.Filters.TELEMETRY, got)
+    sub.start()
+    raw = raw_client(service_bus_settings, "raw10")
+    try:
+        assert sub.wait_connected(10)
+        with pytest.raises(ValueError, match="exceeds"):
+            sub.publish_frame(FrameHeader(frame=FRAME), b"x" * 5000)
+        time.sleep(0.2)
+        big = telemetry().model_copy(update={"id": "x" * 128})
+        padded = big.to_json().replace(b'"asset"', b" " * 6000 + b'"asset"')
+        raw.publish(topics.telemetry("uav1"), padded, qos=1).wait_for_publish(5)
+        raw.publish(topics.telemetry("uav1"), telemetry().to_json(), qos=1).wait_for_publish(5)
+        assert wait_until(lambda: len(got) == 1)
+        time.sleep(0.3)
+        assert len(got) == 1 and len(got.items[0].message.to_json()) < 4096
+    finally:
+        raw.loop_stop()
+        sub.stop()
