@@ -3,36 +3,30 @@
 from __future__ import annotations
 
 import contextlib
-import shutil
-import socket
 import subprocess
 import tempfile
 import time
 from collections.abc import Iterator
 from pathlib import Path
 
-
-def free_port() -> int:
-    """A TCP port that is free on 127.0.0.1 right now."""
-    with socket.socket() as sock:
-        sock.bind(("127.0.0.1", 0))
-        return int(sock.getsockname()[1])
+from services.stack.servers import find_mosquitto, free_port, port_open
 
 
 def wait_for_port(port: int, timeout: float = 10.0) -> None:
     """Block until something accepts connections on ``port``."""
     deadline = time.monotonic() + timeout
-    while time.monotonic() < deadline:
-        with contextlib.suppress(OSError), socket.create_connection(("127.0.0.1", port), timeout=0.2):
-            return
+    while not port_open("127.0.0.1", port):
+        if time.monotonic() > deadline:
+            raise TimeoutError(f"nothing listens on 127.0.0.1:{port} after {timeout}s")
         time.sleep(0.05)
-    raise TimeoutError(f"nothing listens on 127.0.0.1:{port} after {timeout}s")
 
 
 @contextlib.contextmanager
 def local_mosquitto() -> Iterator[int]:
     """Run an anonymous Mosquitto on a free loopback port; yields the port."""
-    binary = shutil.which("mosquitto") or "/usr/sbin/mosquitto"
+    binary = find_mosquitto()
+    if binary is None:
+        raise RuntimeError("mosquitto is not installed (apt-get install mosquitto)")
     with tempfile.TemporaryDirectory() as tmp:
         port = free_port()
         conf = Path(tmp) / "mosquitto.conf"

@@ -3,15 +3,18 @@
 from __future__ import annotations
 
 import json
+import subprocess
 import threading
 import time
 from collections.abc import Callable, Iterator
 from datetime import UTC, datetime
+from pathlib import Path
 
 import paho.mqtt.client as mqtt
 import pytest
 from paho.mqtt.enums import CallbackAPIVersion
 
+from services.stack.servers import find_mosquitto, free_port, port_open
 from shared.bus import Bus, BusSettings, Delivery, TransientError
 from shared.contracts import topics
 from shared.contracts.assets import Availability, ServiceAvailability
@@ -21,6 +24,7 @@ from shared.contracts.examples import FRAME
 from shared.contracts.frames import FrameHeader
 from shared.contracts.telemetry import Telemetry, TelemetrySource
 from shared.contracts.topics import TopicKind
+from tests.fixtures.mosquitto import DevBroker
 
 pytestmark = pytest.mark.broker
 
@@ -59,6 +63,12 @@ class Collector:
 
     def __len__(self) -> int:
         return len(self.items)
+
+
+@pytest.fixture
+def service_bus_settings(mqtt_dev_broker: DevBroker) -> BusSettings:
+    """Bus settings on the anonymous development broker (the ACL is tested in test_broker_acl.py)."""
+    return BusSettings(url=mqtt_dev_broker.url)
 
 
 @pytest.fixture
@@ -273,3 +283,39 @@ def test_size_limit_on_publish_and_on_receive(service_bus_settings: BusSettings)
     finally:
         raw.loop_stop()
         sub.stop()
+
+
+def test_reconnects_and_resubscribes_after_a_broker_restart(tmp_path: Path) -> None:
+    port = free_port()
+    conf = tmp_path / "mosquitto.conf"
+    conf.write_text(f"listener {port} 127.0.0.1\nallow_anonymous true\n")  # no persistence: subscriptions die
+
+    def start_broker() -> subprocess.Popen[bytes]:
+        binary = find_mosquitto()
+        assert binary is not None, "mosquitto is not installed"
+        proc = subprocess.Popen([binary, "-c", str(conf)], stderr=subprocess.DEVNULL)
+        assert wait_until(lambda: port_open("127.0.0.1", port), 10)
+        return proc
+
+    broker = start_broker()
+    settings = BusSettings(url=f"mqtt://127.0.0.1:{port}", reconnect_min_s=1, reconnect_max_s=2)
+    got = Collector()
+    sub = Bus(settings, service="tester", instance="phoenix")
+    sub.subscribe(topics.Filters.TELEMETRY, got)
+    sub.start()
+    pub = Bus(settings, service="tester", instance="pub11", persistent=False).start()
+    try:
+        assert sub.wait_connected(10) and pub.wait_connected(10)
+        broker.kill()
+        broker.wait(5)
+        assert wait_until(lambda: not sub.connected, 10)
+        broker = start_broker()
+        assert wait_until(lambda: sub.connected and pub.connected, 15), sub.last_error
+        time.sleep(0.3)
+        pub.publish(topics.telemetry("uav1"), telemetry())
+        assert wait_until(lambda: len(got) == 1, 10)
+    finally:
+        pub.stop()
+        sub.stop()
+        broker.kill()
+        broker.wait(5)
