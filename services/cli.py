@@ -3,11 +3,13 @@
 from __future__ import annotations
 
 import argparse
-import importlib
+import importlib.util
+import json
 import logging
 import runpy
 import sys
 from collections.abc import Callable
+from pathlib import Path
 
 SERVICES = ("ingest", "detection", "tracking", "localization", "usv_fusion", "backend", "sim", "stack")
 
@@ -31,6 +33,37 @@ def _schemas(args: argparse.Namespace) -> int:
     return docgen.main([args.docs])
 
 
+def _board(text: str) -> tuple[int, int]:
+    cols, sep, rows = text.lower().partition("x")
+    if not sep or not cols.isdigit() or not rows.isdigit() or int(cols) < 2 or int(rows) < 2:
+        raise argparse.ArgumentTypeError(f"board must be COLSxROWS inner corners, e.g. 9x6, not {text!r}")
+    return int(cols), int(rows)
+
+
+def _calibrate(args: argparse.Namespace) -> int:
+    """Calibrate a camera from chessboard images and write a validated calibration file."""
+    from shared.geometry.calibration import CalibrationError, run_calibration
+
+    try:
+        report = run_calibration(Path(args.images), args.board, args.square, Path(args.out))
+    except (CalibrationError, OSError) as exc:
+        print(f"inus calibrate: {exc}", file=sys.stderr)
+        return 1
+    intr = report.intrinsics
+    summary = {
+        "output": str(report.output),
+        "rms_reprojection_px": round(report.rms_reprojection_px, 4),
+        "images_used": len(report.per_image_rms_px),
+        "images_rejected": report.rejected,
+        "fx": intr.fx,
+        "fy": intr.fy,
+        "cx": intr.cx,
+        "cy": intr.cy,
+    }
+    print(json.dumps(summary, indent=2))
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser of every subcommand."""
     parser = argparse.ArgumentParser(prog="inus", description=__doc__)
@@ -41,6 +74,13 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("service", choices=SERVICES)
     run.add_argument("rest", nargs=argparse.REMAINDER, help="arguments for the service")
     run.set_defaults(func=_run_service)
+
+    calibrate = sub.add_parser("calibrate", help="calibrate a camera from chessboard images")
+    calibrate.add_argument("--images", required=True, help="folder of chessboard images")
+    calibrate.add_argument("--board", type=_board, default=(9, 6), help="inner corners COLSxROWS (9x6)")
+    calibrate.add_argument("--square", type=float, default=0.025, help="square size (m)")
+    calibrate.add_argument("--out", default="calibration.json", help="calibration file to write")
+    calibrate.set_defaults(func=_calibrate)
 
     schemas = sub.add_parser("schemas", help="write docs/schemas/*.json and docs/topics.md")
     schemas.add_argument("--docs", default="docs", help="docs folder")
