@@ -7,6 +7,7 @@ VENV := .venv
 PY := $(VENV)/bin/python
 STAMP := $(VENV)/.installed
 APT_PACKAGES := mosquitto libusb-1.0-0 chromium chromium-driver
+DEMO_APT_PACKAGES := mosquitto libusb-1.0-0
 
 .PHONY: help venv system-deps test test-unit test-integration lint format typecheck schemas demo bench webui clean
 
@@ -51,7 +52,7 @@ typecheck: $(STAMP)  ## mypy over shared/ and services/
 schemas: $(STAMP)  ## Regenerate docs/schemas/*.json and docs/topics.md from the contracts
 	$(PY) -m shared.contracts.docgen docs
 
-demo: $(STAMP) webui  ## Start the whole platform with simulated assets on embedded defaults
+demo: system-deps $(STAMP) webui  ## Start the whole platform with simulated assets on embedded defaults
 	$(PY) -m services.stack
 
 bench: $(STAMP)  ## Run every benchmark (each prints one JSON object)

@@ -77,6 +77,7 @@ class Bus:
         self.presence = presence if presence is not None else Presence.for_service(service, instance)
         self._persistent = persistent
         self._subs: list[_Subscription] = []
+        self._match_cache: dict[str, tuple[_Subscription, ...]] = {}
         self._lock = threading.Lock()
         self._counters: dict[str, int] = {
             "received": 0,
@@ -222,6 +223,7 @@ class Bus:
         sub = _Subscription(topic_filter, target, handler, 0 if lossy else 1, lane)
         with self._lock:
             self._subs.append(sub)
+            self._match_cache.clear()
         if self.connected:
             self._client.subscribe(target, options=SubscribeOptions(qos=sub.qos, retainHandling=1))
 
@@ -252,8 +254,7 @@ class Bus:
 
     def _on_message(self, _c: mqtt.Client, _u: Any, msg: mqtt.MQTTMessage) -> None:
         self._count("received")
-        with self._lock:
-            matches = [s for s in self._subs if mqtt.topic_matches_sub(s.topic_filter, msg.topic)]
+        matches = self._matching(msg.topic)
         if not matches:
             self._ack(msg.mid, msg.qos, self._generation)
             return
@@ -273,6 +274,17 @@ class Bus:
                     handlers=tuple(s.handler for s in subs),
                 )
             )
+
+    def _matching(self, topic: str) -> tuple[_Subscription, ...]:
+        """The subscriptions whose filter matches ``topic`` (memoized until the next subscribe)."""
+        found = self._match_cache.get(topic)
+        if found is None:
+            with self._lock:
+                found = tuple(s for s in self._subs if mqtt.topic_matches_sub(s.topic_filter, topic))
+                if len(self._match_cache) > 10_000:
+                    self._match_cache.clear()
+                self._match_cache[topic] = found
+        return found
 
     # --- workers ------------------------------------------------------------------------------
 

@@ -1,0 +1,1 @@
+"""Mosquitto configuration for INUS: accounts per role, password file, ACL, TLS certificate, config rendering."""

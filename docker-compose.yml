@@ -1,0 +1,166 @@
+# INUS on one host: MongoDB and Mosquitto (official images), the broker's one-shot secrets job, and every
+# service built from deploy/docker/. `cp .env.example .env`, fill in the passwords, then `docker compose up -d`;
+# add `--profile sim` for the simulated assets. See docs/deployment.md.
+name: inus
+
+x-python-service: &python-service
+  restart: unless-stopped
+  init: true
+  stop_grace_period: 10s
+  depends_on:
+    mosquitto:
+      condition: service_healthy
+
+x-bus: &bus
+  MQTT_URL: mqtt://mosquitto:1883
+
+services:
+  mongo:
+    image: mongo:7
+    restart: unless-stopped
+    environment:
+      MONGO_INITDB_ROOT_USERNAME: ${INUS_MONGO_USER:-inus}
+      MONGO_INITDB_ROOT_PASSWORD: ${INUS_MONGO_PASSWORD:?set INUS_MONGO_PASSWORD in .env}
+    volumes:
+      - mongo-data:/data/db
+    healthcheck:
+      test: ["CMD", "mongosh", "--quiet", "--eval", "db.adminCommand('ping').ok"]
+      interval: 10s
+      timeout: 5s
+      start_period: 20s
+      retries: 5
+
+  broker-init:
+    build:
+      context: .
+      dockerfile: deploy/docker/broker-init.Dockerfile
+    env_file: .env
+    user: "0:0"
+    restart: "no"
+    command:
+      - python
+      - -m
+      - broker.prepare
+      - --out
+      - /secrets
+      - --chown
+      - "1883:1883"
+      - --cert-name
+      - ${INUS_MQTT_TLS_NAME:-localhost}
+      - --cert-name
+      - mosquitto
+    volumes:
+      - broker-secrets:/secrets
+
+  mosquitto:
+    image: eclipse-mosquitto:2
+    restart: unless-stopped
+    depends_on:
+      broker-init:
+        condition: service_completed_successfully
+    ports:
+      - "${INUS_MQTT_PORT:-1883}:1883"
+      - "${INUS_MQTTS_PORT:-8883}:8883"
+    volumes:
+      - ./broker/mosquitto.conf:/mosquitto/config/mosquitto.conf:ro
+      - broker-secrets:/mosquitto/secrets:ro
+      - broker-data:/mosquitto/data
+    healthcheck:
+      test: ["CMD", "mosquitto_sub", "-h", "127.0.0.1", "-p", "1880", "-t", "$$SYS/broker/uptime", "-C", "1", "-W", "5"]
+      interval: 10s
+      timeout: 8s
+      start_period: 10s
+      retries: 5
+
+  ingest:
+    <<: *python-service
+    build:
+      context: .
+      dockerfile: deploy/docker/ingest.Dockerfile
+    command: ["python", "-m", "services.ingest"]
+    environment:
+      <<: *bus
+      INUS_MQTT_USERNAME: ingest
+      INUS_MQTT_PASSWORD: ${INUS_BROKER_PASSWORD_INGEST:?set INUS_BROKER_PASSWORD_INGEST in .env}
+
+  detection:
+    <<: *python-service
+    build:
+      context: .
+      dockerfile: deploy/docker/detection.Dockerfile
+    command: ["python", "-m", "services.detection"]
+    environment:
+      <<: *bus
+      INUS_MQTT_USERNAME: detection
+      INUS_MQTT_PASSWORD: ${INUS_BROKER_PASSWORD_DETECTION:?set INUS_BROKER_PASSWORD_DETECTION in .env}
+
+  tracking:
+    <<: *python-service
+    build:
+      context: .
+      dockerfile: deploy/docker/tracking.Dockerfile
+    command: ["python", "-m", "services.tracking"]
+    environment:
+      <<: *bus
+      INUS_MQTT_USERNAME: tracking
+      INUS_MQTT_PASSWORD: ${INUS_BROKER_PASSWORD_TRACKING:?set INUS_BROKER_PASSWORD_TRACKING in .env}
+
+  localization:
+    <<: *python-service
+    build:
+      context: .
+      dockerfile: deploy/docker/localization.Dockerfile
+    command: ["python", "-m", "services.localization"]
+    environment:
+      <<: *bus
+      INUS_MQTT_USERNAME: localization
+      INUS_MQTT_PASSWORD: ${INUS_BROKER_PASSWORD_LOCALIZATION:?set INUS_BROKER_PASSWORD_LOCALIZATION in .env}
+
+  usv_fusion:
+    <<: *python-service
+    build:
+      context: .
+      dockerfile: deploy/docker/usv_fusion.Dockerfile
+    command: ["python", "-m", "services.usv_fusion"]
+    environment:
+      <<: *bus
+      INUS_MQTT_USERNAME: usv_fusion
+      INUS_MQTT_PASSWORD: ${INUS_BROKER_PASSWORD_USV_FUSION:?set INUS_BROKER_PASSWORD_USV_FUSION in .env}
+
+  backend:
+    <<: *python-service
+    build:
+      context: .
+      dockerfile: deploy/docker/backend.Dockerfile
+    command: ["python", "-m", "services.backend"]
+    depends_on:
+      mosquitto:
+        condition: service_healthy
+      mongo:
+        condition: service_healthy
+    ports:
+      - "${INUS_HTTP_PORT:-8080}:8080"
+    environment:
+      <<: *bus
+      INUS_MQTT_USERNAME: backend
+      INUS_MQTT_PASSWORD: ${INUS_BROKER_PASSWORD_BACKEND:?set INUS_BROKER_PASSWORD_BACKEND in .env}
+      MONGO_URI: mongodb://${INUS_MONGO_USER:-inus}:${INUS_MONGO_PASSWORD:?set INUS_MONGO_PASSWORD in .env}@mongo:27017/?authSource=admin
+      INUS_BACKEND_HOST: 0.0.0.0
+      INUS_BACKEND_PORT: "8080"
+
+  sim:
+    <<: *python-service
+    profiles: ["sim"]
+    build:
+      context: .
+      dockerfile: deploy/docker/sim.Dockerfile
+    command: ["python", "-m", "services.sim"]
+    environment:
+      <<: *bus
+      INUS_MQTT_USERNAME: sim
+      INUS_MQTT_PASSWORD: ${INUS_BROKER_PASSWORD_SIM:?set INUS_BROKER_PASSWORD_SIM in .env}
+
+volumes:
+  mongo-data:
+  broker-data:
+  broker-secrets:

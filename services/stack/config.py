@@ -1,0 +1,88 @@
+"""Typed configuration of the local stack (env prefix ``INUS_STACK_``, or a YAML/JSON file)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any, Literal
+
+import yaml
+from pydantic import BaseModel, ConfigDict, Field, model_validator
+from pydantic_settings import BaseSettings, SettingsConfigDict
+
+DEFAULT_SERVICES = ("ingest", "detection", "tracking", "localization", "usv_fusion", "backend", "sim")
+
+
+class ChildConfig(BaseModel):
+    """One supervised child: a service module (``python -m services.<name>``) or an explicit command."""
+
+    model_config = ConfigDict(extra="forbid")
+
+    name: str = Field(pattern=r"^[A-Za-z0-9_-]{1,64}$", title="Name shown in the log prefix")
+    module: str | None = Field(default=None, title="Python module run with -m (default services.<name>)")
+    command: list[str] | None = Field(default=None, min_length=1, title="Explicit command line instead")
+    env: dict[str, str] = Field(default_factory=dict, title="Extra environment variables")
+    enabled: bool = Field(default=True, title="Start this child")
+    restart: bool = Field(default=True, title="Restart it when it exits")
+    availability: str | None = Field(
+        default=None, title="Service name whose retained availability must say online (default: name)"
+    )
+
+    @model_validator(mode="after")
+    def _one_way(self) -> ChildConfig:
+        if self.module is not None and self.command is not None:
+            raise ValueError(f"child {self.name}: give module or command, not both")
+        return self
+
+
+class StackSettings(BaseSettings):
+    """What the stack starts and how it supervises it."""
+
+    model_config = SettingsConfigDict(env_prefix="INUS_STACK_", extra="forbid", populate_by_name=True)
+
+    children: list[ChildConfig] = Field(
+        default_factory=lambda: [ChildConfig(name=name) for name in DEFAULT_SERVICES],
+        title="Supervised children, started in this order",
+    )
+    mqtt_url: str | None = Field(
+        default=None, validation_alias="MQTT_URL", title="Use this broker instead of starting one"
+    )
+    mongo_uri: str | None = Field(
+        default=None, validation_alias="MONGO_URI", title="Use this MongoDB instead of starting nx-27017"
+    )
+    broker: Literal["auto", "mosquitto", "amqtt"] = Field(
+        default="auto", title="Embedded broker: mosquitto if installed (auto), or amqtt (MQTT 3.1.1 only)"
+    )
+    mqtt_port: int = Field(default=1883, ge=0, le=65535, title="Embedded broker port (0 or taken: a free one)")
+    mongo_port: int = Field(default=27017, ge=0, le=65535, title="nx-27017 port (0 or taken: a free one)")
+    run_dir: Path | None = Field(default=None, title="Where broker config and database live (default: temp)")
+    color: bool | None = Field(default=None, title="Coloured log prefixes (default: when stdout is a TTY)")
+    startup_timeout_s: float = Field(default=20.0, gt=0, title="Longest wait for the broker and database")
+    grace_s: float = Field(default=5.0, gt=0, title="Wait after SIGTERM before SIGKILL at shutdown")
+    backoff_initial_s: float = Field(default=0.5, gt=0, title="First restart delay after a crash")
+    backoff_max_s: float = Field(default=10.0, gt=0, title="Longest restart delay")
+    stable_after_s: float = Field(default=30.0, gt=0, title="Uptime after which the restart delay resets")
+    health_interval_s: float = Field(default=2.0, gt=0, title="How often health is evaluated")
+    availability_grace_s: float = Field(
+        default=30.0, gt=0, title="How long a child may run before it must report online"
+    )
+
+    @model_validator(mode="after")
+    def _check(self) -> StackSettings:
+        names = [c.name for c in self.children]
+        if len(names) != len(set(names)):
+            raise ValueError(f"child names must be unique: {names}")
+        if self.backoff_max_s < self.backoff_initial_s:
+            raise ValueError("backoff_max_s must be >= backoff_initial_s")
+        return self
+
+
+def load_settings(path: Path | None = None, **overrides: Any) -> StackSettings:
+    """Settings from the environment, then a YAML/JSON file (its keys win), then ``overrides``."""
+    data: dict[str, Any] = {}
+    if path is not None:
+        loaded = yaml.safe_load(path.read_text(encoding="utf-8")) or {}
+        if not isinstance(loaded, dict):
+            raise ValueError(f"{path}: the stack config must be a mapping")
+        data.update(loaded)
+    data.update(overrides)
+    return StackSettings(**data)

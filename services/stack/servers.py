@@ -1,0 +1,112 @@
+"""How to run the embedded servers: mosquitto (dev config), amqtt, nx-27017; ports and readiness probes."""
+
+from __future__ import annotations
+
+import importlib.util
+import os
+import shutil
+import socket
+import sys
+from pathlib import Path
+
+from broker.conf import DEVELOPMENT_CONF, render
+
+LOOPBACK = "127.0.0.1"
+_SBIN = ("/usr/sbin", "/usr/local/sbin", "/sbin")
+NX_CHATTER = " - INFO - "  # nx-27017 logs every command at INFO; the stack shows its warnings only
+
+
+class ServerUnavailable(RuntimeError):
+    """A server that the stack needs cannot be started here."""
+
+
+def free_port(host: str = LOOPBACK) -> int:
+    """A TCP port that was free a moment ago (the caller must cope with a race)."""
+    with socket.socket(socket.AF_INET, socket.SOCK_STREAM) as sock:
+        sock.bind((host, 0))
+        return int(sock.getsockname()[1])
+
+
+def port_open(host: str, port: int, timeout_s: float = 0.2) -> bool:
+    """Whether something accepts TCP connections on ``host:port``."""
+    try:
+        with socket.create_connection((host, port), timeout=timeout_s):
+            return True
+    except OSError:
+        return False
+
+
+def pick_port(wanted: int, host: str = LOOPBACK) -> int:
+    """``wanted`` when it is free, else (or when 0) a free one."""
+    if wanted and not port_open(host, wanted):
+        return wanted
+    return free_port(host)
+
+
+def find_mosquitto() -> str | None:
+    """Path of the ``mosquitto`` binary (also looked for in sbin directories), or None."""
+    path = os.pathsep.join([os.environ.get("PATH", ""), *_SBIN])
+    return shutil.which("mosquitto", path=path)
+
+
+def amqtt_installed() -> bool:
+    """Whether the amqtt package can be imported."""
+    return importlib.util.find_spec("amqtt") is not None
+
+
+def find_nx() -> str:
+    """Path of the ``nx-27017`` server next to this interpreter, or on PATH."""
+    beside = Path(sys.executable).with_name("nx-27017")
+    if beside.exists():
+        return str(beside)
+    found = shutil.which("nx-27017")
+    if found is None:
+        raise ServerUnavailable("nx-27017 is not installed (pip install nx-27017) and MONGO_URI is unset")
+    return found
+
+
+def mosquitto_dev_command(binary: str, port: int, run_dir: Path) -> list[str]:
+    """Write the development config for ``port`` into ``run_dir`` and return the command that runs it."""
+    conf = run_dir / "mosquitto.dev.conf"
+    conf.write_text(render(DEVELOPMENT_CONF.read_text(), ports={1883: port}, host=LOOPBACK), encoding="utf-8")
+    return [binary, "-c", str(conf)]
+
+
+def amqtt_command(port: int) -> list[str]:
+    """Command that runs the embedded amqtt broker on ``port``."""
+    return [sys.executable, "-m", "services.stack.amqtt_broker", "--host", LOOPBACK, "--port", str(port)]
+
+
+def nx_command(binary: str, port: int, data_dir: Path) -> list[str]:
+    """Command that runs nx-27017 with one SQLite file per database (isolated databases) on ``port``."""
+    data_dir.mkdir(parents=True, exist_ok=True)
+    return [
+        binary,
+        "--data-dir",
+        str(data_dir),
+        "--host",
+        LOOPBACK,
+        "-p",
+        str(port),
+        "--log-file",
+        str(data_dir / "nx-27017.log"),
+        "--pid-file",
+        str(data_dir / "nx-27017.pid"),
+    ]
+
+
+def mongo_ping(uri: str, timeout_s: float = 0.5) -> bool:
+    """Whether a MongoDB-protocol server at ``uri`` answers ``ping``."""
+    from pymongo import MongoClient
+    from pymongo.errors import PyMongoError
+
+    client: MongoClient[dict[str, object]] = MongoClient(
+        uri, serverSelectionTimeoutMS=int(timeout_s * 1000), connectTimeoutMS=int(timeout_s * 1000)
+    )
+    try:
+        client.admin.command("ping")
+        return True
+    except PyMongoError:
+        return False
+    finally:
+        client.close()
