@@ -148,13 +148,43 @@ services:
       INUS_BACKEND_HOST: 0.0.0.0
       INUS_BACKEND_PORT: "8080"
 
-  sim:
+  sim-uav1:
     <<: *python-service
     profiles: ["sim"]
     build:
       context: .
       dockerfile: deploy/docker/sim.Dockerfile
-    command: ["python", "-m", "services.sim"]
+    command: ["python", "-m", "services.sim", "world", "--asset", "uav1"]
+    healthcheck:
+      test: ["CMD", "python", "-m", "services.stack.probe", "--asset", "uav1"]
+    environment:
+      <<: *bus
+      INUS_MQTT_USERNAME: sim
+      INUS_MQTT_PASSWORD: ${INUS_BROKER_PASSWORD_SIM:?set INUS_BROKER_PASSWORD_SIM in .env}
+
+  sim-mast1:
+    <<: *python-service
+    profiles: ["sim"]
+    build:
+      context: .
+      dockerfile: deploy/docker/sim.Dockerfile
+    command: ["python", "-m", "services.sim", "world", "--asset", "mast1"]
+    healthcheck:
+      test: ["CMD", "python", "-m", "services.stack.probe", "--asset", "mast1"]
+    environment:
+      <<: *bus
+      INUS_MQTT_USERNAME: sim
+      INUS_MQTT_PASSWORD: ${INUS_BROKER_PASSWORD_SIM:?set INUS_BROKER_PASSWORD_SIM in .env}
+
+  sim-harbour:
+    <<: *python-service
+    profiles: ["sim"]
+    build:
+      context: .
+      dockerfile: deploy/docker/sim.Dockerfile
+    command: ["python", "-m", "services.sim", "harbour"]
+    healthcheck:
+      test: ["CMD", "python", "-m", "services.stack.probe", "--asset", "usv_a"]
     environment:
       <<: *bus
       INUS_MQTT_USERNAME: sim

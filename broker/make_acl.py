@@ -91,6 +91,7 @@ def service_rules(service: str) -> list[Rule]:
         Filters.FRAMES,
         Filters.LIDAR_SCANS,
         Filters.DETECTIONS,
+        Filters.TRACKED,
         Filters.TRACKS,
         Filters.LOCALIZED,
     ]

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import sys
 from pathlib import Path
 from typing import Any, Literal
 
@@ -9,7 +10,12 @@ import yaml
 from pydantic import BaseModel, ConfigDict, Field, model_validator
 from pydantic_settings import BaseSettings, SettingsConfigDict
 
-DEFAULT_SERVICES = ("ingest", "detection", "tracking", "localization", "usv_fusion", "backend", "sim")
+DEFAULT_SERVICES = ("ingest", "detection", "tracking", "localization", "usv_fusion", "backend")
+SIMULATED_ASSETS = {
+    "sim-uav1": ["-m", "services.sim", "world", "--asset", "uav1"],
+    "sim-mast1": ["-m", "services.sim", "world", "--asset", "mast1"],
+    "sim-harbour": ["-m", "services.sim", "harbour"],
+}
 
 
 class ChildConfig(BaseModel):
@@ -34,13 +40,20 @@ class ChildConfig(BaseModel):
         return self
 
 
+def default_children() -> list[ChildConfig]:
+    """Every service, then the simulated assets of the demo."""
+    services = [ChildConfig(name=name) for name in DEFAULT_SERVICES]
+    assets = [ChildConfig(name=name, command=[sys.executable, *argv]) for name, argv in SIMULATED_ASSETS.items()]
+    return services + assets
+
+
 class StackSettings(BaseSettings):
     """What the stack starts and how it supervises it."""
 
     model_config = SettingsConfigDict(env_prefix="INUS_STACK_", extra="forbid", populate_by_name=True)
 
     children: list[ChildConfig] = Field(
-        default_factory=lambda: [ChildConfig(name=name) for name in DEFAULT_SERVICES],
+        default_factory=default_children,
         title="Supervised children, started in this order",
     )
     mqtt_url: str | None = Field(

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import base64
+import json
 import logging
 import re
 import ssl
@@ -25,6 +26,7 @@ from shared.bus.lanes import Inbound, Lane
 from shared.bus.presence import Presence
 from shared.contracts import topics
 from shared.contracts.base import Message
+from shared.contracts.commands import AckStatus, CommandAck
 from shared.contracts.deadletter import MAX_KEPT_BYTES, DeadLetter
 from shared.contracts.frames import FrameHeader, encode_frame
 from shared.contracts.registry import model_for
@@ -326,7 +328,29 @@ class Bus:
         self._count("rejected")
         logger.warning("%s: rejected message on %s: %s", self.service, item.topic, reason)
         self._dead_letter(item, reason)
+        self._answer_refused_command(item, reason)
         self._ack(item.mid, item.qos, item.generation)
+
+    def _answer_refused_command(self, item: Inbound, reason: str) -> None:
+        """An operator command that fails validation still gets a rejected acknowledgement, when it has an id."""
+        try:
+            parsed = topics.parse(item.topic)
+            command_id = json.loads(item.payload).get("id")
+        except (topics.TopicError, ValueError, AttributeError):
+            return
+        if parsed.kind is not TopicKind.COMMAND or not isinstance(command_id, str) or not 0 < len(command_id) <= 128:
+            return
+        assert parsed.asset is not None and parsed.camera is not None and parsed.command is not None
+        ack = CommandAck(
+            command_id=command_id,
+            kind=parsed.command,
+            asset=parsed.asset,
+            camera=parsed.camera,
+            status=AckStatus.REJECTED,
+            handled_by=self.service,
+            reason=reason[:1000],
+        )
+        self._client.publish(topics.command_ack(parsed.asset, parsed.camera), ack.to_json(), qos=1)
 
     def _dead_letter(self, item: Inbound, reason: str) -> None:
         if item.topic.startswith(f"{topics.PREFIX}/deadletter/"):

@@ -106,6 +106,13 @@ EXAMPLES: dict[TopicKind, Message] = {
         detections=[Detection(box=BOX, label=ObjectClass.PERSON, class_name="person", score=0.91, track_id="t17")],
         inference_ms=21.5,
     ),
+    TopicKind.TRACKED: Detections(
+        **_ids("tracked"),
+        frame=FRAME,
+        detector="inus-rgb",
+        detections=[Detection(box=BOX, label=ObjectClass.PERSON, class_name="person", score=0.91, track_id="t17")],
+        inference_ms=21.5,
+    ),
     TopicKind.TRACKS: TrackUpdate(
         **_ids("track"),
         track_id="s3",

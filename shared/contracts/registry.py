@@ -88,6 +88,15 @@ TOPICS: dict[TopicKind, TopicSpec] = {
             "inus/v1/assets/{asset}/cameras/{camera}/detections",
         ),
         TopicSpec(
+            TopicKind.TRACKED,
+            Detections,
+            1,
+            False,
+            False,
+            "Detections of one frame with their multi-object track ids (stable while the object is in view).",
+            "inus/v1/assets/{asset}/cameras/{camera}/tracked",
+        ),
+        TopicSpec(
             TopicKind.TRACKS,
             TrackUpdate,
             1,

@@ -40,6 +40,7 @@ class TopicKind(StrEnum):
     TELEMETRY = "telemetry"
     FRAMES = "frames"
     DETECTIONS = "detections"
+    TRACKED = "tracked"
     TRACKS = "tracks"
     LOCALIZED = "localized"
     COMMAND = "command"
@@ -116,6 +117,11 @@ def detections(asset: str, camera: str) -> str:
     return f"{_camera_base(asset, camera)}/detections"
 
 
+def tracked(asset: str, camera: str) -> str:
+    """Per-frame detections of one camera with their multi-object track ids assigned."""
+    return f"{_camera_base(asset, camera)}/tracked"
+
+
 def tracks(asset: str, camera: str) -> str:
     """Single-object track updates of one camera."""
     return f"{_camera_base(asset, camera)}/tracks"
@@ -163,6 +169,7 @@ class Filters:
     TELEMETRY = f"{PREFIX}/assets/+/telemetry"
     FRAMES = f"{PREFIX}/assets/+/cameras/+/frames"
     DETECTIONS = f"{PREFIX}/assets/+/cameras/+/detections"
+    TRACKED = f"{PREFIX}/assets/+/cameras/+/tracked"
     TRACKS = f"{PREFIX}/assets/+/cameras/+/tracks"
     LOCALIZED = f"{PREFIX}/assets/+/cameras/+/localized"
     COMMANDS = f"{PREFIX}/assets/+/cameras/+/commands/+"
@@ -233,6 +240,7 @@ def parse(topic: str) -> ParsedTopic:
 _CAMERA_LEAVES = {
     "frames": TopicKind.FRAMES,
     "detections": TopicKind.DETECTIONS,
+    "tracked": TopicKind.TRACKED,
     "tracks": TopicKind.TRACKS,
     "localized": TopicKind.LOCALIZED,
 }

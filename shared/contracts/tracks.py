@@ -48,3 +48,4 @@ class TrackUpdate(Message):
     box: BBox | None = Field(default=None, title="Tracked box (None when lost or stopped)")
     confidence: float | None = Field(default=None, ge=0, le=1, title="Tracker confidence, when it gives one")
     command_id: str | None = Field(default=None, max_length=128, title="The start command that created it")
+    reason: str | None = Field(default=None, max_length=500, title="Why the track was lost or stopped")

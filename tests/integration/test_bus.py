@@ -18,6 +18,7 @@ from services.stack.servers import find_mosquitto, free_port, port_open
 from shared.bus import Bus, BusSettings, Delivery, TransientError
 from shared.contracts import topics
 from shared.contracts.assets import Availability, ServiceAvailability
+from shared.contracts.commands import AckStatus, CommandAck
 from shared.contracts.common import Attitude, GeoPosition
 from shared.contracts.deadletter import DeadLetter
 from shared.contracts.examples import FRAME
@@ -319,3 +320,33 @@ def test_reconnects_and_resubscribes_after_a_broker_restart(tmp_path: Path) -> N
         sub.stop()
         broker.kill()
         broker.wait(5)
+
+
+def test_an_invalid_command_is_answered_with_a_rejected_ack(
+    make_bus: BusFactory, service_bus_settings: BusSettings
+) -> None:
+    acks = Collector()
+    handled = Collector()
+    tracker = make_bus("trk12", service="tracking")
+    tracker.subscribe(topics.Filters.commands("track_start"), handled)
+    watcher = make_bus("watch12")
+    watcher.subscribe(topics.Filters.COMMAND_ACKS, acks)
+    time.sleep(0.3)
+    raw = raw_client(service_bus_settings, "raw12")
+    bad = {
+        "id": "cmd-42",
+        "kind": "track_start",
+        "asset": "uav1",
+        "camera": "rgb",
+        "issued_by": "o",
+        "box": {"x1": 50, "y1": 50, "x2": 10, "y2": 60},
+    }
+    try:
+        raw.publish(topics.command("uav1", "rgb", "track_start"), json.dumps(bad).encode(), qos=1).wait_for_publish(5)
+    finally:
+        raw.loop_stop()
+    assert wait_until(lambda: len(acks) == 1)
+    ack = acks.items[0].message
+    assert isinstance(ack, CommandAck)
+    assert (ack.command_id, ack.status, ack.handled_by) == ("cmd-42", AckStatus.REJECTED, "tracking")
+    assert "x2 > x1" in (ack.reason or "") and len(handled) == 0

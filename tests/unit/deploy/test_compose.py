@@ -15,7 +15,8 @@ from broker.accounts import AccountSettings
 ROOT = Path(__file__).resolve().parents[3]
 COMPOSE = ROOT / "docker-compose.yml"
 ENV_EXAMPLE = ROOT / ".env.example"
-PYTHON_SERVICES = ("ingest", "detection", "tracking", "localization", "usv_fusion", "backend", "sim")
+PYTHON_SERVICES = ("ingest", "detection", "tracking", "localization", "usv_fusion", "backend")
+SIM_SERVICES = ("sim-uav1", "sim-mast1", "sim-harbour")
 _VAR = re.compile(r"\$\{([A-Za-z_][A-Za-z0-9_]*)(?:(:?[-?+])([^}]*))?\}")
 
 
@@ -191,8 +192,17 @@ def test_health_checks_and_start_order() -> None:
 
 def test_sim_is_a_profile_and_the_core_is_not() -> None:
     services = _services()
-    assert services["sim"]["profiles"] == ["sim"]
-    assert all("profiles" not in services[name] for name in PYTHON_SERVICES if name != "sim")
+    for name in SIM_SERVICES:
+        assert services[name]["profiles"] == ["sim"]
+        assert services[name]["command"][:4] == [
+            "python",
+            "-m",
+            "services.sim",
+            "world" if "harbour" not in name else "harbour",
+        ]
+        assert _dockerfile(services[name]).name == "sim.Dockerfile"
+        assert services[name]["healthcheck"]["test"][:5] == ["CMD", "python", "-m", "services.stack.probe", "--asset"]
+    assert all("profiles" not in services[name] for name in PYTHON_SERVICES)
 
 
 def test_volumes_persist_database_and_broker() -> None:

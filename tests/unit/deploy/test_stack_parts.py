@@ -11,7 +11,7 @@ import paho.mqtt.client as mqtt
 import pytest
 from pydantic import ValidationError
 
-from services.stack.config import DEFAULT_SERVICES, ChildConfig, StackSettings, load_settings
+from services.stack.config import DEFAULT_SERVICES, SIMULATED_ASSETS, ChildConfig, StackSettings, load_settings
 from services.stack.health import AvailabilityWatcher, HealthMonitor
 from services.stack.logs import PrefixedPrinter
 from services.stack.stack import _redact, missing_main
@@ -20,10 +20,12 @@ from shared.contracts import topics
 from shared.contracts.assets import Availability, ServiceAvailability
 
 
-def test_default_children_are_every_service_and_the_simulator() -> None:
+def test_default_children_are_every_service_and_the_simulated_assets() -> None:
     settings = StackSettings(mqtt_url=None, mongo_uri=None)
-    assert [c.name for c in settings.children] == list(DEFAULT_SERVICES)
-    assert {"ingest", "detection", "tracking", "localization", "usv_fusion", "backend", "sim"} == set(DEFAULT_SERVICES)
+    assert [c.name for c in settings.children] == [*DEFAULT_SERVICES, *SIMULATED_ASSETS]
+    assert {"ingest", "detection", "tracking", "localization", "usv_fusion", "backend"} == set(DEFAULT_SERVICES)
+    for child in settings.children[len(DEFAULT_SERVICES) :]:
+        assert child.command is not None and child.command[1:3] == ["-m", "services.sim"]
 
 
 def test_config_file_and_environment(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:

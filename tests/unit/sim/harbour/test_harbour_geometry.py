@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import numpy as np
-from harbour_scenes import buoy, flat_config, make_world
+from tests.unit.sim.harbour.harbour_scenes import buoy, flat_config, make_world
 
 from services.sim.harbour.config import HDL32_ANGLES_DEG, VLP16_ANGLES_DEG, LidarModel
 from services.sim.harbour.labels import USV_IDS, WATER

@@ -1,0 +1,83 @@
+"""Simulator benchmark: camera frames rendered per second on one core (OpenCV limited to one thread).
+
+``render_fps_1280x720`` renders the survey UAV's RGB camera (ground, shadows, objects, ground truth, sensor
+noise) at successive frame times; ``frame_fps_1280x720`` adds the JPEG encoding a live asset does;
+``thermal_fps_640x512`` is the thermal mast camera (with encoding). Rates are frames per CPU second of this
+single-threaded process (median over ``FRAMES`` frames after a warm-up), which other work on a shared
+machine does not change; ``*_wall`` give the same from wall-clock time.
+
+Run: .venv/bin/python -m bench.sim   (prints one JSON object on its last line)
+"""
+
+from __future__ import annotations
+
+import json
+import logging
+import platform
+import statistics
+import time
+
+import cv2
+
+from services.sim.world.config import WorldConfig
+from services.sim.world.presets import resolve
+from services.sim.world.render import RenderOptions
+from services.sim.world.scene import get_world
+from services.sim.world.simcam import SimulatedCamera
+
+logger = logging.getLogger(__name__)
+
+FRAMES = 60
+WARMUP = 3
+
+
+def _frame_times(camera: str, encode: bool) -> tuple[list[float], list[float]]:
+    """(CPU seconds, wall seconds) of each frame."""
+    world = get_world(WorldConfig())
+    _ = world.textures
+    sim = SimulatedCamera(world, resolve(camera), seed=7, options=RenderOptions())
+    fps = sim.cam.spec.fps
+    cpu, wall = [], []
+    for i in range(WARMUP + FRAMES):
+        c0, w0 = time.process_time(), time.perf_counter()
+        frame = sim.frame(i, 20.0 + i / fps)
+        if encode:
+            cv2.imencode(".jpg", frame.result.image, [cv2.IMWRITE_JPEG_QUALITY, 85])
+        if i >= WARMUP:
+            cpu.append(time.process_time() - c0)
+            wall.append(time.perf_counter() - w0)
+    return cpu, wall
+
+
+def _rate(seconds: list[float]) -> float:
+    return round(1.0 / statistics.median(seconds), 2)
+
+
+def camera_render_rates() -> dict[str, float]:
+    """Frames per second of the simulated cameras on one core (the camera-world part of the benchmark)."""
+    cv2.setNumThreads(1)
+    render, render_wall = _frame_times("uav1/rgb", encode=False)
+    frame, frame_wall = _frame_times("uav1/rgb", encode=True)
+    thermal, thermal_wall = _frame_times("mast1/thermal", encode=True)
+    return {
+        "render_fps_1280x720": _rate(render),
+        "frame_fps_1280x720": _rate(frame),
+        "thermal_fps_640x512": _rate(thermal),
+        "render_fps_1280x720_wall": _rate(render_wall),
+        "frame_fps_1280x720_wall": _rate(frame_wall),
+        "thermal_fps_640x512_wall": _rate(thermal_wall),
+    }
+
+
+def main() -> None:
+    """Print the benchmark's JSON object."""
+    logging.basicConfig(level=logging.WARNING)
+    result: dict[str, object] = dict(camera_render_rates())
+    result["frames"] = FRAMES
+    result["opencv_threads"] = 1
+    result["machine"] = platform.processor() or platform.machine()
+    print(json.dumps(result))
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,1 @@
+"""Tracking service: single-object trackers on the officer's box and persistent ids for detections."""

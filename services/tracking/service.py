@@ -1,0 +1,174 @@
+"""Wiring of the tracking service: frames, detections and track commands in; track updates and acks out."""
+
+from __future__ import annotations
+
+import logging
+import threading
+from collections.abc import Callable, Hashable
+
+from services.tracking.boxes import Detection
+from services.tracking.config import TrackingSettings
+from services.tracking.frames import Frame
+from services.tracking.single import SingleTracking, StartRefused, StopRefused, TrackUpdate
+from shared.bus import Bus, Delivery
+from shared.contracts import topics
+from shared.contracts.base import Message
+from shared.contracts.commands import AckStatus, CommandAck, TrackStartCommand, TrackStopCommand
+from shared.contracts.common import BBox, ObjectClass
+from shared.contracts.detections import Detections
+from shared.contracts.frames import FrameHeader, FrameRef
+from shared.contracts.topics import CommandKind, Filters
+from shared.contracts.tracks import TrackUpdate as TrackMessage
+
+logger = logging.getLogger(__name__)
+
+SERVICE = "tracking"
+Outbox = list[tuple[str, Message]]
+
+
+class TrackingService:
+    """The service's handlers; each returns the (topic, message) pairs to publish."""
+
+    def __init__(self, settings: TrackingSettings) -> None:
+        self.settings = settings
+        self.single = SingleTracking(settings.single, settings.models)
+        self._refs: dict[str, dict[Hashable, FrameRef]] = {}
+        self._commands: dict[str, str] = {}
+        self._lock = threading.Lock()
+
+    def handle_frame(self, header: FrameHeader, image: bytes) -> Outbox:
+        """Move every track of the frame's camera onto it."""
+        ref = header.frame
+        if not self.settings.serves(ref.asset, ref.camera):
+            return []
+        camera = f"{ref.asset}/{ref.camera}"
+        frame = Frame(ref.seq, jpeg=image, size=(ref.width, ref.height))
+        with self._lock:
+            refs = self._refs.setdefault(camera, {})
+            refs[ref.seq] = ref
+            if len(refs) > self.settings.single.frame_buffer:
+                del refs[next(iter(refs))]
+            updates = self.single.process_frame(camera, frame)
+            return [self._message(u) for u in updates]
+
+    def handle_detections(self, message: Detections) -> Outbox:
+        """Offer a frame's detections to the camera's lost tracks for re-acquisition."""
+        ref = message.frame
+        if not message.detections or not self.settings.serves(ref.asset, ref.camera):
+            return []
+        found = [
+            Detection((d.box.x1, d.box.y1, d.box.width, d.box.height), d.label.value, d.score)
+            for d in message.detections
+        ]
+        with self._lock:
+            updates = self.single.reacquire(f"{ref.asset}/{ref.camera}", ref.seq, found)
+            return [self._message(u) for u in updates]
+
+    def handle_start(self, command: TrackStartCommand) -> Outbox:
+        """Start a track, answering with an accepted or rejected acknowledgement."""
+        if not self.settings.serves(command.asset, command.camera):
+            return []
+        box = command.box
+        with self._lock:
+            try:
+                update = self.single.start(
+                    camera=f"{command.asset}/{command.camera}",
+                    box=(box.x1, box.y1, box.width, box.height),
+                    kind=command.tracker.value,
+                    label=command.label.value,
+                    frame_key=command.frame_seq,
+                )
+            except StartRefused as exc:
+                logger.info("track start %s refused: %s", command.id, exc.reason)
+                return [self._ack(command, CommandKind.TRACK_START, AckStatus.REJECTED, exc.reason)]
+            self._commands[update.track_id] = command.id
+            ack = self._ack(command, CommandKind.TRACK_START, AckStatus.ACCEPTED, None, update.track_id)
+            return [ack, self._message(update)]
+
+    def handle_stop(self, command: TrackStopCommand) -> Outbox:
+        """Stop a track, answering done or rejected."""
+        if not self.settings.serves(command.asset, command.camera):
+            return []
+        with self._lock:
+            try:
+                update = self.single.stop(command.track_id, camera=f"{command.asset}/{command.camera}")
+            except StopRefused as exc:
+                return [self._ack(command, CommandKind.TRACK_STOP, AckStatus.REJECTED, exc.reason)]
+            message = self._message(update)
+            self._commands.pop(command.track_id, None)
+            return [self._ack(command, CommandKind.TRACK_STOP, AckStatus.DONE, None, command.track_id), message]
+
+    def _message(self, update: TrackUpdate) -> tuple[str, Message]:
+        ref = self._refs[update.camera][update.frame_key]
+        box = update.box
+        message = TrackMessage(
+            track_id=update.track_id,
+            frame=ref,
+            tracker=update.kind,
+            label=ObjectClass(update.label),
+            state=update.state,
+            box=None if box is None else BBox(x1=box[0], y1=box[1], x2=box[0] + box[2], y2=box[1] + box[3]),
+            confidence=None if update.confidence is None else min(1.0, max(0.0, update.confidence)),
+            command_id=self._commands.get(update.track_id),
+        )
+        return topics.tracks(ref.asset, ref.camera), message
+
+    @staticmethod
+    def _ack(
+        command: TrackStartCommand | TrackStopCommand,
+        kind: CommandKind,
+        status: AckStatus,
+        reason: str | None,
+        track_id: str | None = None,
+    ) -> tuple[str, Message]:
+        ack = CommandAck(
+            command_id=command.id,
+            kind=kind,
+            asset=command.asset,
+            camera=command.camera,
+            status=status,
+            handled_by=SERVICE,
+            reason=None if reason is None else reason[:1000],
+            track_id=track_id,
+        )
+        return topics.command_ack(command.asset, command.camera), ack
+
+
+def subscribe(service: TrackingService, bus: Bus) -> None:
+    """Route the bus's deliveries to the service's handlers and publish what they return."""
+
+    def route(handler: Callable[[Delivery], Outbox]) -> Callable[[Delivery], None]:
+        def on_delivery(delivery: Delivery) -> None:
+            for topic, message in handler(delivery):
+                bus.publish(topic, message)
+
+        return on_delivery
+
+    def frame(d: Delivery) -> Outbox:
+        assert isinstance(d.message, FrameHeader) and isinstance(d.data, bytes)
+        return service.handle_frame(d.message, d.data)
+
+    def detections(d: Delivery) -> Outbox:
+        assert isinstance(d.message, Detections)
+        return service.handle_detections(d.message)
+
+    def start(d: Delivery) -> Outbox:
+        assert isinstance(d.message, TrackStartCommand)
+        return service.handle_start(d.message)
+
+    def stop(d: Delivery) -> Outbox:
+        assert isinstance(d.message, TrackStopCommand)
+        return service.handle_stop(d.message)
+
+    cameras = [tuple(c.split("/", 1)) for c in service.settings.cameras]
+    if cameras:
+        for asset, camera in cameras:
+            bus.subscribe(Filters.camera(asset, camera, "frames"), route(frame))
+            bus.subscribe(Filters.camera(asset, camera, "detections"), route(detections))
+            bus.subscribe(topics.command(asset, camera, CommandKind.TRACK_START), route(start))
+            bus.subscribe(topics.command(asset, camera, CommandKind.TRACK_STOP), route(stop))
+    else:
+        bus.subscribe(Filters.FRAMES, route(frame))
+        bus.subscribe(Filters.DETECTIONS, route(detections))
+        bus.subscribe(Filters.commands(CommandKind.TRACK_START), route(start))
+        bus.subscribe(Filters.commands(CommandKind.TRACK_STOP), route(stop))

@@ -1,0 +1,131 @@
+"""Multi-object tracking: Kalman motion, ego-motion, ByteTrack association and stable ids."""
+
+from __future__ import annotations
+
+import itertools
+
+import numpy as np
+import pytest
+
+from services.tracking import synthetic
+from services.tracking.boxes import Detection
+from services.tracking.egomotion import EgoMotion, EgoMotionConfig
+from services.tracking.kalman import BoxKalman
+from services.tracking.mot import ByteTracker, MotConfig, MotState, MultiObjectTracking
+
+
+def test_kalman_learns_a_constant_velocity() -> None:
+    kf = BoxKalman((10.0, 20.0, 30.0, 40.0))
+    for t in range(1, 15):
+        kf.predict()
+        kf.update((10.0 + 3 * t, 20.0 - 2 * t, 30.0, 40.0))
+    kf.predict()
+    assert kf.box == pytest.approx((10.0 + 3 * 15, 20.0 - 2 * 15, 30.0, 40.0), abs=0.5)
+
+
+def test_kalman_warp_moves_and_scales_the_state() -> None:
+    kf = BoxKalman((10.0, 10.0, 20.0, 10.0))
+    kf.warp(np.array([[2.0, 0.0, 5.0], [0.0, 2.0, -3.0]]))
+    assert kf.box == pytest.approx((25.0, 17.0, 40.0, 20.0))
+
+
+def test_ego_motion_recovers_a_camera_shift_despite_moving_objects() -> None:
+    pose = iter([(0.0, 0.0, 1.0), (6.0, -4.0, 1.0)])
+    seq = synthetic.render(
+        [synthetic.MovingObject("vehicle", (40, 30), (100, 100), (-9.0, 5.0), hue=30)],
+        width=320,
+        height=240,
+        n_frames=2,
+        camera=lambda _t: next(pose),
+    )
+    ego = EgoMotion()
+    boxes = [b for b in seq.boxes[1] if b is not None]
+    assert len(boxes) == 2
+    assert np.allclose(ego.estimate(seq.frames[0], [boxes[0]]), np.eye(2, 3))
+    affine = ego.estimate(seq.frames[1], [boxes[1]])
+    # The camera moved by (+6, -4): the ground moves by (-6, +4) in the image.
+    assert affine[:, :2] == pytest.approx(np.eye(2), abs=0.01)
+    assert affine[:, 2] == pytest.approx([-6.0, 4.0], abs=0.3)
+
+
+def _id_switches(seq: synthetic.Sequence, ego: bool, seed: int) -> tuple[int, dict[int, set[int]]]:
+    tracker = ByteTracker(MotConfig(ego_motion=EgoMotionConfig(enabled=ego)))
+    rng = np.random.default_rng(seed)
+    ids: dict[int, list[int]] = {oid: [] for oid in seq.boxes}
+    for t, frame in enumerate(seq.frames):
+        owners = [oid for oid in seq.boxes if seq.boxes[oid][t] is not None]
+        dets = [
+            Detection(tuple(np.asarray(seq.boxes[oid][t]) + rng.normal(0, 1.0, 4)), seq.labels[oid], 0.9)
+            for oid in owners
+        ]
+        for oid, track_id in zip(owners, tracker.update(dets, frame), strict=True):
+            if track_id is not None:
+                ids[oid].append(track_id)
+    switches = sum(sum(a != b for a, b in itertools.pairwise(v)) for v in ids.values())
+    return switches, {oid: set(v) for oid, v in ids.items()}
+
+
+def test_ids_stay_the_same_through_a_crossing_seen_from_a_swaying_uav() -> None:
+    seq = synthetic.crossing(n_frames=60, camera=synthetic.shaking_camera(amplitude=20.0))
+    switches, ids = _id_switches(seq, ego=True, seed=1)
+    assert switches == 0
+    assert all(len(v) == 1 for v in ids.values())
+    assert len(set.union(*ids.values())) == 3
+    without, _ = _id_switches(seq, ego=False, seed=1)
+    assert without > 0, "the scene must be hard enough that ego-motion compensation matters"
+
+
+def test_new_tracks_get_an_id_once_confirmed_and_single_false_alarms_never_do() -> None:
+    tracker = ByteTracker(MotConfig(ego_motion=EgoMotionConfig(enabled=False)))
+    target = Detection((10.0, 10.0, 20.0, 20.0), "person", 0.9)
+    ghost = Detection((100.0, 100.0, 20.0, 20.0), "person", 0.9)
+    assert tracker.update([target, ghost]) == [None, None]
+    first = tracker.update([target])[0]
+    assert first is not None
+    assert tracker.update([target]) == [first]
+    assert [t.state for t in tracker.tracks] == [MotState.CONFIRMED]
+
+
+def test_low_score_detections_keep_a_track_alive_but_do_not_start_one() -> None:
+    tracker = ByteTracker(MotConfig(ego_motion=EgoMotionConfig(enabled=False)))
+    ids = [tracker.update([Detection((10.0 + 2 * t, 10.0, 20.0, 20.0), "person", 0.9)])[0] for t in range(3)]
+    weak = [tracker.update([Detection((16.0 + 2 * t, 10.0, 20.0, 20.0), "person", 0.3)])[0] for t in range(3)]
+    assert weak == [ids[-1]] * 3
+    assert tracker.update([Detection((200.0, 10.0, 20.0, 20.0), "person", 0.3)]) == [None]
+    assert tracker.update([Detection((200.0, 10.0, 20.0, 20.0), "person", 0.3)]) == [None]
+
+
+def test_a_lost_track_is_found_again_with_its_id_then_forgotten_after_max_lost_frames() -> None:
+    tracker = ByteTracker(MotConfig(max_lost_frames=3, ego_motion=EgoMotionConfig(enabled=False)))
+    det = Detection((50.0, 50.0, 20.0, 20.0), "vehicle", 0.9)
+    tracker.update([det])
+    track_id = tracker.update([det])[0]
+    for _ in range(2):
+        assert tracker.update([]) == []
+    assert tracker.tracks[0].state is MotState.LOST
+    assert tracker.update([det]) == [track_id]
+    for _ in range(4):
+        tracker.update([])
+    assert tracker.tracks == []
+    tracker.update([det])
+    assert tracker.update([det])[0] != track_id
+
+
+def test_detections_of_another_label_do_not_take_over_a_track() -> None:
+    tracker = ByteTracker(MotConfig(ego_motion=EgoMotionConfig(enabled=False)))
+    box = (50.0, 50.0, 20.0, 20.0)
+    tracker.update([Detection(box, "vehicle", 0.9)])
+    vehicle = tracker.update([Detection(box, "vehicle", 0.9)])[0]
+    tracker.update([Detection(box, "person", 0.9)])
+    person = tracker.update([Detection(box, "person", 0.9)])[0]
+    assert vehicle is not None and person is not None and person != vehicle
+
+
+def test_cameras_have_their_own_tracks() -> None:
+    mot = MultiObjectTracking(MotConfig(confirm_hits=1, ego_motion=EgoMotionConfig(enabled=False)))
+    det = Detection((50.0, 50.0, 20.0, 20.0), "vehicle", 0.9)
+    assert mot.update("a", [det]) == [1]
+    assert mot.update("b", [det]) == [1]
+    assert mot.update("a", [Detection((150.0, 50.0, 20.0, 20.0), "vehicle", 0.9), det]) == [2, 1]
+    mot.forget("a")
+    assert mot.update("a", [det]) == [1]
