@@ -3,11 +3,11 @@
 from __future__ import annotations
 
 import numpy as np
-from tests.unit.sim.harbour.harbour_scenes import buoy, flat_config, make_world
 
 from services.sim.harbour.config import HDL32_ANGLES_DEG, VLP16_ANGLES_DEG, LidarModel
 from services.sim.harbour.labels import USV_IDS, WATER
 from services.sim.harbour.records import ScanPair
+from tests.unit.sim.harbour.harbour_scenes import buoy, flat_config, make_world
 
 
 def _counts(pair: ScanPair, usv: str = "usv_a") -> dict[int, int]:
