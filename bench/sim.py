@@ -4,7 +4,8 @@
 noise) at successive frame times; ``frame_fps_1280x720`` adds the JPEG encoding a live asset does;
 ``thermal_fps_640x512`` is the thermal mast camera (with encoding). Rates are frames per CPU second of this
 single-threaded process (median over ``FRAMES`` frames after a warm-up), which other work on a shared
-machine does not change; ``*_wall`` give the same from wall-clock time.
+machine does not change; ``*_wall`` give the same from wall-clock time. ``lidar_scans_per_s`` is the harbour
+USV LiDAR (32 beams, 0.2° azimuth, one thread, wall clock) from ``services.sim.harbour.bench``.
 
 Run: .venv/bin/python -m bench.sim   (prints one JSON object on its last line)
 """
@@ -19,6 +20,7 @@ import time
 
 import cv2
 
+from services.sim.harbour.bench import lidar_scans_per_s
 from services.sim.world.config import WorldConfig
 from services.sim.world.presets import resolve
 from services.sim.world.render import RenderOptions
@@ -73,6 +75,7 @@ def main() -> None:
     """Print the benchmark's JSON object."""
     logging.basicConfig(level=logging.WARNING)
     result: dict[str, object] = dict(camera_render_rates())
+    result["lidar_scans_per_s"] = round(lidar_scans_per_s(beams=32, azimuth_resolution_deg=0.2), 2)
     result["frames"] = FRAMES
     result["opencv_threads"] = 1
     result["machine"] = platform.processor() or platform.machine()
