@@ -27,6 +27,12 @@ def _run_service(args: argparse.Namespace) -> int:
     return 0
 
 
+def _telemetry(args: argparse.Namespace) -> int:
+    from services.ingest.telemetry_cli import main as telemetry_main
+
+    return telemetry_main(args.rest)
+
+
 def _schemas(args: argparse.Namespace) -> int:
     from shared.contracts import docgen
 
@@ -81,6 +87,12 @@ def build_parser() -> argparse.ArgumentParser:
     calibrate.add_argument("--square", type=float, default=0.025, help="square size (m)")
     calibrate.add_argument("--out", default="calibration.json", help="calibration file to write")
     calibrate.set_defaults(func=_calibrate)
+
+    telemetry = sub.add_parser(
+        "telemetry", help="print any telemetry file (tlog, KLV, MPEG-TS, SRT, JSON lines) as normalized JSON lines"
+    )
+    telemetry.add_argument("rest", nargs=argparse.REMAINDER, help="FILE [options]; see inus telemetry -- --help")
+    telemetry.set_defaults(func=_telemetry)
 
     schemas = sub.add_parser("schemas", help="write docs/schemas/*.json and docs/topics.md")
     schemas.add_argument("--docs", default="docs", help="docs folder")

@@ -42,8 +42,12 @@ class ChildConfig(BaseModel):
 
 def default_children() -> list[ChildConfig]:
     """Every service, then the simulated assets of the demo."""
-    services = [ChildConfig(name=name) for name in DEFAULT_SERVICES]
-    assets = [ChildConfig(name=name, command=[sys.executable, *argv]) for name, argv in SIMULATED_ASSETS.items()]
+    demo_env = {"ingest": {"INUS_INGEST_ASSETS_FILE": "services/ingest/assets.demo.yaml"}}
+    services = [ChildConfig(name=name, env=demo_env.get(name, {})) for name in DEFAULT_SERVICES]
+    video = {"INUS_SIM_WORLD_WHEP_BASE_URL": "http://127.0.0.1:8889"}  # ingest's default WHEP server
+    assets = [
+        ChildConfig(name=name, command=[sys.executable, *argv], env=video) for name, argv in SIMULATED_ASSETS.items()
+    ]
     return services + assets
 
 

@@ -71,6 +71,9 @@ class WorldAssetSettings(BaseSettings):
     start_s: float = Field(0.0, ge=0.0, title="World time at start (s)")
     status_period_s: float = Field(5.0, gt=0.0, le=300.0, title="How often the retained status is refreshed (s)")
     mavlink_udp: str | None = Field(None, pattern=r"^[^:]+:\d{1,5}$", title="host:port to also send MAVLink 2 to")
+    whep_base_url: str | None = Field(
+        None, pattern=r"^https?://", title="Base URL of the ingest WHEP server that serves this asset's video"
+    )
     telemetry: TelemetryNoise = Field(default_factory=TelemetryNoise, title="Reported-telemetry imperfections")
 
 
@@ -103,8 +106,9 @@ def asset_status(
     dropped: dict[str, int] | None = None,
     last_telemetry: datetime | None = None,
     reason: str | None = None,
+    whep_base_url: str | None = None,
 ) -> AssetStatus:
-    """The retained status message of a simulated asset."""
+    """The retained status message of a simulated asset (``whep_base_url``: where ingest serves its video)."""
     infos = [
         CameraInfo(
             camera=c.spec.name,
@@ -113,6 +117,7 @@ def asset_status(
             height=c.spec.height,
             stream=StreamState.OK if state is Availability.ONLINE else StreamState.FAILED,
             frames_dropped=(dropped or {}).get(c.spec.name, 0),
+            whep_url=f"{whep_base_url.rstrip('/')}/whep/{c.asset}/{c.spec.name}" if whep_base_url else None,
         )
         for c in cams
     ]
@@ -126,12 +131,14 @@ def asset_status(
     )
 
 
-def asset_presence(cams: list[SimCamera]) -> Presence:
+def asset_presence(cams: list[SimCamera], whep_base_url: str | None = None) -> Presence:
     """Retained online status on connect, offline as the last will."""
     return Presence(
         topics.asset_status(cams[0].asset),
-        lambda: asset_status(cams, Availability.ONLINE),
-        lambda: asset_status(cams, Availability.OFFLINE, reason="simulator stopped or connection lost"),
+        lambda: asset_status(cams, Availability.ONLINE, whep_base_url=whep_base_url),
+        lambda: asset_status(
+            cams, Availability.OFFLINE, reason="simulator stopped or connection lost", whep_base_url=whep_base_url
+        ),
     )
 
 
@@ -277,7 +284,13 @@ class CameraAsset:
         """Refresh the retained online status (frames dropped, newest telemetry)."""
         self.bus.publish(
             topics.asset_status(self.name),
-            asset_status(self.cams, Availability.ONLINE, self.dropped, self.last_telemetry),
+            asset_status(
+                self.cams,
+                Availability.ONLINE,
+                self.dropped,
+                self.last_telemetry,
+                whep_base_url=self.settings.whep_base_url,
+            ),
         )
 
     # --- commands -----------------------------------------------------------------------------
@@ -385,7 +398,8 @@ def main(argv: list[str] | None = None) -> None:  # pragma: no cover - needs a b
     cv2.setNumThreads(1)
     world = get_world(WorldConfig(seed=settings.seed))
     _ = world.textures
-    bus = Bus(BusSettings(), service=SERVICE, instance=settings.asset, presence=asset_presence(cams))
+    presence = asset_presence(cams, settings.whep_base_url)
+    bus = Bus(BusSettings(), service=SERVICE, instance=settings.asset, presence=presence)
     asset = CameraAsset(world, cams, bus, settings, datetime.now(UTC) - timedelta(seconds=settings.start_s))
     for cam in cams:
         for kind in (CommandKind.ZOOM, CommandKind.POINT):

@@ -1,0 +1,62 @@
+"""``python -m services.ingest``: run the ingest service until Ctrl-C or SIGTERM."""
+
+from __future__ import annotations
+
+import logging
+import signal
+import sys
+import threading
+from types import FrameType
+
+from pydantic import ValidationError
+
+from services.ingest.assets_loader import AssetsFileError, load_assets
+from services.ingest.config import IngestSettings
+from services.ingest.service import IngestService
+from shared.bus import BusSettings
+
+logger = logging.getLogger("services.ingest")
+
+
+def main() -> int:
+    """Load the asset file, run, say offline on stop; exit 1 on a configuration error."""
+    if not logging.getLogger().handlers:
+        logging.basicConfig(level=logging.INFO, format="%(asctime)s %(levelname)s %(name)s: %(message)s")
+    try:
+        settings = IngestSettings()
+        bus_settings = BusSettings()
+        loaded = load_assets(settings.assets_file)
+    except ValidationError as exc:
+        print(f"ingest config error: {exc}", file=sys.stderr)
+        return 1
+    except AssetsFileError as exc:
+        print(f"ingest: {exc}", file=sys.stderr)
+        return 1
+    stop = threading.Event()
+
+    def on_signal(signum: int, _frame: FrameType | None) -> None:
+        logger.info("%s received; stopping", signal.Signals(signum).name)
+        stop.set()
+
+    signal.signal(signal.SIGINT, on_signal)
+    signal.signal(signal.SIGTERM, on_signal)
+    try:
+        service = IngestService(settings, bus_settings, loaded)
+    except OSError as exc:
+        print(f"ingest: cannot set up the assets (a UDP port in use?): {exc}", file=sys.stderr)
+        return 1
+    try:
+        service.start()
+    except OSError as exc:
+        print(f"ingest: cannot start (the WHEP port in use?): {exc}", file=sys.stderr)
+        service.stop()
+        return 1
+    try:
+        service.run(stop)
+    finally:
+        service.stop()
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

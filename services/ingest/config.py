@@ -1,0 +1,37 @@
+"""Typed configuration of the ingest service (environment prefix ``INUS_INGEST_``)."""
+
+from __future__ import annotations
+
+import logging
+from pathlib import Path
+
+from pydantic import Field, SecretStr
+from pydantic_settings import BaseSettings, SettingsConfigDict
+
+logger = logging.getLogger(__name__)
+
+
+class IngestSettings(BaseSettings):
+    """Where the asset file is, how the WHEP server listens, and how often status is published."""
+
+    model_config = SettingsConfigDict(env_prefix="INUS_INGEST_", extra="forbid", populate_by_name=True)
+
+    instance: str = Field(default="0", pattern=r"^[A-Za-z0-9_-]{1,64}$", title="Instance name (presence topic)")
+    assets_file: Path = Field(
+        default=Path("services/ingest/assets.example.yaml"), title="Asset configuration file (YAML)"
+    )
+    whep_host: str = Field(default="127.0.0.1", title="WHEP server listen address")
+    whep_port: int = Field(default=8889, ge=0, le=65535, title="WHEP server listen port (0: a free one)")
+    whep_public_url: str | None = Field(
+        default=None, pattern=r"^https?://", title="Base URL viewers reach the WHEP server at (default: bound address)"
+    )
+    cors_origins: list[str] = Field(
+        default_factory=lambda: ["http://127.0.0.1:8080", "http://localhost:8080"],
+        title="Web UI origins allowed to call the WHEP endpoints ('*': any)",
+    )
+    whep_token: SecretStr | None = Field(default=None, title="Bearer token WHEP requests must carry (None: open)")
+    ice_servers: list[str] = Field(default_factory=list, title="STUN/TURN URLs for WebRTC (none on a LAN)")
+    encoder_threads: int = Field(default=1, ge=1, le=16, title="Threads of each live encoder")
+    status_interval_s: float = Field(
+        default=5.0, gt=0, le=3600, title="Publish every asset's status at least this often"
+    )
