@@ -90,13 +90,15 @@ def telemetry_to_local_set(
     for pos in (sample.position, frame_center):
         if pos is not None and pos.alt_ref is not AltitudeReference.MSL:
             raise ValueError(f"ST 0601 altitudes are MSL; got an altitude above {pos.alt_ref.value}")
-    gimbal = None if sample.gimbal is None else gimbal_in_platform(sample.platform, sample.gimbal)
+    platform = sample.platform
+    # ST 0601 sensor angles are relative to the platform: without its attitude they cannot be written.
+    gimbal = None if sample.gimbal is None or platform is None else gimbal_in_platform(platform, sample.gimbal)
     camera = sample.camera
     return UasLocalSet(
         precision_time_us=to_unix_us(sample.sample_time),
-        platform_heading_deg=sample.platform.yaw_deg,
-        platform_pitch_deg=sample.platform.pitch_deg,
-        platform_roll_deg=sample.platform.roll_deg,
+        platform_heading_deg=None if platform is None else platform.yaw_deg,
+        platform_pitch_deg=None if platform is None else platform.pitch_deg,
+        platform_roll_deg=None if platform is None else platform.roll_deg,
         sensor_lat_deg=sample.position.lat,
         sensor_lon_deg=sample.position.lon,
         sensor_true_alt_m=sample.position.alt_m,

@@ -157,17 +157,20 @@ class MavlinkEncoder:
         """
         if sample.position.alt_ref is not AltitudeReference.MSL:
             raise ValueError(f"GLOBAL_POSITION_INT altitude is MSL; got one above {sample.position.alt_ref.value}")
+        platform = sample.platform
+        if platform is None:
+            raise ValueError("ATTITUDE needs the platform attitude, which this sample does not report")
         velocity = sample.velocity
         frames = [
             self.attitude(
                 time_boot_ms,
-                yaw_deg=sample.platform.yaw_deg,
-                pitch_deg=sample.platform.pitch_deg,
-                roll_deg=sample.platform.roll_deg,
+                yaw_deg=platform.yaw_deg,
+                pitch_deg=platform.pitch_deg,
+                roll_deg=platform.roll_deg,
             )
         ]
         if sample.gimbal is not None:
-            earth = gimbal_in_earth(sample.platform, sample.gimbal)
+            earth = gimbal_in_earth(platform, sample.gimbal)
             frames.append(
                 self.gimbal_device_attitude_status(
                     time_boot_ms,
@@ -175,7 +178,7 @@ class MavlinkEncoder:
                     pitch_deg=earth.pitch_deg,
                     roll_deg=earth.roll_deg,
                     earth_frame=True,
-                    vehicle_heading_deg=sample.platform.yaw_deg,
+                    vehicle_heading_deg=platform.yaw_deg,
                 )
             )
         if sample.camera is not None:
@@ -190,7 +193,7 @@ class MavlinkEncoder:
                 alt_msl_m=sample.position.alt_m,
                 relative_alt_m=0.0 if home_alt_msl_m is None else sample.position.alt_m - home_alt_msl_m,
                 velocity_ned=(0.0, 0.0, 0.0) if velocity is None else (velocity.north, velocity.east, velocity.down),
-                heading_deg=sample.platform.yaw_deg,
+                heading_deg=platform.yaw_deg,
             )
         )
         return frames
