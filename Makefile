@@ -56,7 +56,8 @@ demo: system-deps $(STAMP) webui  ## Start the whole platform with simulated ass
 	$(PY) -m services.stack
 
 bench: $(STAMP)  ## Run every benchmark (each prints one JSON object)
-	@for b in bench/*.py; do echo "== $$b"; $(PY) $$b || exit 1; done
+	@for b in $$(ls bench/*.py | grep -v -e __init__ -e servers); do \
+	  m=bench.$$(basename $$b .py); echo "== $$m"; $(PY) -m $$m || exit 1; done
 
 clean:  ## Remove the virtual environment and build outputs
 	rm -rf $(VENV) webui/dist webui/node_modules .pytest_cache .mypy_cache .ruff_cache
