@@ -22,6 +22,7 @@ RUN groupadd --system --gid 10001 inus \
  && useradd --system --uid 10001 --gid inus --home-dir /app --shell /usr/sbin/nologin inus
 COPY --from=build /opt/venv /opt/venv
 WORKDIR /app
+COPY --chown=inus:inus models/ models/
 ENV PATH=/opt/venv/bin:$PATH PYTHONUNBUFFERED=1 PYTHONDONTWRITEBYTECODE=1
 USER inus
 HEALTHCHECK --interval=15s --timeout=10s --start-period=30s --retries=3 \
