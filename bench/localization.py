@@ -288,6 +288,15 @@ REALISTIC_ERRORS = ErrorSigmas(
 )
 """What the service is told about that source: the level error about the camera's lateral axis is the
 platform's 0.5 deg and the gimbal encoder's 0.25 deg together (applied to both level axes, conservatively)."""
+WANDERING_JITTER = ErrorSigmas(
+    gnss_horizontal_m=0.1,
+    gnss_vertical_m=0.15,
+    attitude_tilt_deg=math.hypot(0.05, 0.025),
+    attitude_heading_deg=0.05,
+    timing_s=0.0,
+    pixel_px=1.0,
+)
+"""The white part of that source, as the service is told it (the box jitter is white)."""
 WANDERING = TelemetryNoise(
     gnss_sigma_m=0.1,
     gnss_bias_m=1.5,
@@ -359,7 +368,13 @@ class _Sim:
 
 
 def _sim(
-    workdir: Path, pitch_deg: float, noise: TelemetryNoise, errors: ErrorSigmas, box_sigma_px: float, seed: int
+    workdir: Path,
+    pitch_deg: float,
+    noise: TelemetryNoise,
+    errors: ErrorSigmas,
+    box_sigma_px: float,
+    seed: int,
+    jitter: ErrorSigmas | None = None,
 ) -> _Sim:
     world = get_world(WorldConfig())
     cam = SimCamera(
@@ -377,6 +392,8 @@ def _sim(
     else:
         ground = EllipsoidGround(kind="ellipsoid", height_m=world.ground.height, sigma_m=0.0)
     settings = LocalizationSettings(calibrations_dir=workdir, ground=ground, errors=errors)
+    if jitter is not None:
+        settings = settings.model_copy(update={"jitter": jitter})
     service = LocalizationService(settings, lambda _topic, _message: None)
     return _Sim(world, rig, TelemetryStream(rig, noise, seed), service, np.random.default_rng([seed, 9]), box_sigma_px)
 
@@ -522,15 +539,51 @@ def measure_sim_noise(n_frames: int = 600, step: int = 10) -> dict[str, float]:
     }
 
 
+@dataclass
+class _MotionErrors:
+    """Speed and heading errors of one method, with whether the vehicle was driving steadily."""
+
+    speed: list[float]
+    heading: list[float]
+    steady: list[bool]
+
+    def add(self, speed: float, heading: float, actor: ActorState, steady: bool) -> None:
+        self.speed.append(speed - actor.speed)
+        self.heading.append(_angle_diff(heading, actor.heading_deg))
+        self.steady.append(steady)
+
+    def figures(self, prefix: str) -> dict[str, float]:
+        speed, heading, steady = np.array(self.speed), np.array(self.heading), np.array(self.steady, dtype=bool)
+        out = {
+            f"{prefix}_speed_rms_mps": float(np.sqrt(np.mean(speed**2))),
+            f"{prefix}_heading_rms_deg": float(np.sqrt(np.mean(heading**2))),
+        }
+        if steady.any():
+            out[f"{prefix}_steady_speed_rms_mps"] = float(np.sqrt(np.mean(speed[steady] ** 2)))
+            out[f"{prefix}_steady_heading_rms_deg"] = float(np.sqrt(np.mean(heading[steady] ** 2)))
+        return out
+
+
+def _steady(actor: ActorState, before: WorldState, after: WorldState) -> bool:
+    """Whether a vehicle keeps its speed (within 0.3 m/s) and course (within 3 deg) over one second."""
+    a, b = before.actors[actor.id - 1], after.actors[actor.id - 1]
+    return abs(b.speed - a.speed) < 0.3 and abs(_angle_diff(b.heading_deg, a.heading_deg)) < 3.0
+
+
 def measure_sim_motion(
-    duration_s: float = 240.0, noise: TelemetryNoise = WANDERING, prefix: str = "sim_motion", seed: int = 6
+    duration_s: float = 240.0,
+    noise: TelemetryNoise = WANDERING,
+    jitter: ErrorSigmas = WANDERING_JITTER,
+    prefix: str = "sim_motion",
+    seed: int = 6,
 ) -> dict[str, float]:
     """Speed and heading of the simulated vehicles above 3 m/s, tracked at 10 frames/s through the service
-    (Kalman filter) and by the paper's one-second differencing, after each track's first 5 s."""
-    errors: dict[str, tuple[list[float], list[float]]] = {"kalman": ([], []), "differenced": ([], [])}
+    (Kalman filter) and by the paper's one-second differencing, after each track's first 5 s; also for the
+    samples where the vehicle drives steadily (no braking, accelerating or turning)."""
+    kalman, differenced = _MotionErrors([], [], []), _MotionErrors([], [], [])
     published: list[bool] = []
     with tempfile.TemporaryDirectory() as tmp:
-        sim = _sim(Path(tmp), -45.0, noise, REALISTIC_ERRORS, BOX_SIGMA_PX, seed=seed)
+        sim = _sim(Path(tmp), -45.0, noise, REALISTIC_ERRORS, BOX_SIGMA_PX, seed, jitter)
         started: dict[int, float] = {}
         last_seen: dict[int, float] = {}
         segment: dict[int, int] = {}
@@ -538,6 +591,8 @@ def measure_sim_motion(
             t = k / SIM_RATE_HZ
             view, ref, state = sim.view(k)
             items = sim.object_boxes(view, state)
+            if not items:
+                continue
             track_ids = []
             for actor, _ in items:
                 if last_seen.get(actor.id, -math.inf) < t - 1.5 / SIM_RATE_HZ:  # a gap: the tracker starts anew
@@ -545,8 +600,6 @@ def measure_sim_motion(
                     started[actor.id] = t
                 last_seen[actor.id] = t
                 track_ids.append(f"a{actor.id}-{segment[actor.id]}")
-            if not items:
-                continue
             message = Detections(
                 frame=ref,
                 detector="truth",
@@ -557,30 +610,32 @@ def measure_sim_motion(
             )
             outcome = sim.service.fixes.from_detections(message)
             by_track = {o.object_id: (o, m) for o, m in zip(outcome.objects, outcome.motions, strict=True)}
+            before, after = sim.world.state_at(t - 0.5), sim.world.state_at(t + 0.5)
             for (actor, _), tid in zip(items, track_ids, strict=True):
                 if _label(actor) is not ObjectClass.VEHICLE or actor.speed <= MIN_VEHICLE_SPEED_MPS:
                     continue
                 if t - started[actor.id] < MOTION_SETTLE_S or tid not in by_track:
                     continue
                 obj, motion = by_track[tid]
+                if motion is None or motion.estimate is None:
+                    continue
+                steady = _steady(actor, before, after)
                 published.append(obj.speed_mps is not None and obj.heading_deg is not None)
-                if motion is not None and motion.estimate is not None:
-                    errors["kalman"][0].append(motion.estimate.speed_mps - actor.speed)
-                    errors["kalman"][1].append(_angle_diff(motion.estimate.heading_deg, actor.heading_deg))
-                if motion is not None and motion.differenced_speed_mps is not None:
-                    assert motion.differenced_heading_deg is not None
-                    errors["differenced"][0].append(motion.differenced_speed_mps - actor.speed)
-                    errors["differenced"][1].append(_angle_diff(motion.differenced_heading_deg, actor.heading_deg))
-    out = {f"{prefix}_samples": float(len(published)), f"{prefix}_published_share": float(np.mean(published))}
-    for method, (speed, heading) in errors.items():
-        out[f"{prefix}_{method}_speed_rms_mps"] = float(np.sqrt(np.mean(np.square(speed))))
-        out[f"{prefix}_{method}_heading_rms_deg"] = float(np.sqrt(np.mean(np.square(heading))))
-    return out
+                kalman.add(motion.estimate.speed_mps, motion.estimate.heading_deg, actor, steady)
+                if motion.differenced_speed_mps is not None and motion.differenced_heading_deg is not None:
+                    differenced.add(motion.differenced_speed_mps, motion.differenced_heading_deg, actor, steady)
+    return {
+        f"{prefix}_samples": float(len(published)),
+        f"{prefix}_published_share": float(np.mean(published)),
+        f"{prefix}_steady_share": float(np.mean(kalman.steady)),
+        **kalman.figures(f"{prefix}_kalman"),
+        **differenced.figures(f"{prefix}_differenced"),
+    }
 
 
 def measure_sim_motion_white(duration_s: float = 240.0) -> dict[str, float]:
     """The same with the white per-frame noise of the CE90 run (a harsher, less realistic case)."""
-    return measure_sim_motion(duration_s, REALISTIC, "sim_motion_white", seed=7)
+    return measure_sim_motion(duration_s, REALISTIC, REALISTIC_ERRORS, "sim_motion_white", seed=7)
 
 
 def _angle_diff(a: float, b: float) -> float:
@@ -615,5 +670,6 @@ def main(argv: list[str] | None = None) -> None:
 
 
 if __name__ == "__main__":
-    logging.basicConfig(level=logging.INFO, format="%(asctime)s %(levelname)s %(name)s: %(message)s")
+    logging.basicConfig(level=logging.WARNING, format="%(asctime)s %(levelname)s %(name)s: %(message)s")
+    logger.setLevel(logging.INFO)
     main()
