@@ -3,9 +3,11 @@
 from __future__ import annotations
 
 import base64
+import contextlib
 import json
 import logging
 import re
+import socket
 import ssl
 import threading
 import time
@@ -118,6 +120,7 @@ class Bus:
         if self.presence is not None:
             topic, message = self.presence.offline()
             client.will_set(topic, message.to_json(), qos=1, retain=True)
+        client.on_socket_open = _no_delay
         client.on_connect = self._on_connect
         client.on_disconnect = self._on_disconnect
         client.on_message = self._on_message
@@ -383,6 +386,12 @@ class Bus:
         out["dropped"] = sum(s.lane.dropped for s in subs if s.lane is not self._reliable)
         out["queued"] = len(self._reliable) + sum(len(s.lane) for s in subs if s.lane is not self._reliable)
         return out
+
+
+def _no_delay(_client: mqtt.Client, _userdata: Any, sock: Any) -> None:
+    """Send small MQTT packets at once: Nagle's algorithm plus delayed ACKs add ~40 ms per message otherwise."""
+    with contextlib.suppress(OSError, AttributeError):
+        sock.setsockopt(socket.IPPROTO_TCP, socket.TCP_NODELAY, 1)
 
 
 def _is_lossy(topic_filter: str) -> bool:

@@ -22,7 +22,12 @@ class BusSettings(BaseSettings):
     password: SecretStr | None = Field(default=None, title="Password (overrides the URL's)")
     ca_file: str | None = Field(default=None, title="CA certificate for TLS")
     keepalive_s: int = Field(default=30, ge=5, le=3600, title="MQTT keepalive (s)")
-    session_expiry_s: int = Field(default=3600, ge=0, title="Persistent session lifetime for consumers (s)")
+    session_expiry_s: int = Field(
+        default=120,
+        ge=0,
+        title="Persistent session lifetime for consumers (s); an offline member of a share group keeps its share "
+        "of messages this long",
+    )
     reconnect_min_s: int = Field(default=1, ge=1, title="First reconnect delay (s)")
     reconnect_max_s: int = Field(default=30, ge=1, title="Longest reconnect delay (s)")
     receive_maximum: int = Field(default=200, ge=1, le=65535, title="QoS 1 messages in flight to us at once")

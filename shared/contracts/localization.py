@@ -44,3 +44,11 @@ class LocalizedObject(Message):
     uncertainty: Uncertainty = Field(title="Error estimate")
     speed_mps: float | None = Field(default=None, ge=0, le=200, title="Speed over ground (m/s)")
     heading_deg: float | None = Field(default=None, ge=0, lt=360, title="Heading from true north (deg)")
+    speed_sigma_mps: float | None = Field(default=None, ge=0, title="1-sigma speed error (m/s)")
+    heading_sigma_deg: float | None = Field(default=None, ge=0, le=180, title="1-sigma heading error (deg)")
+    speed_differenced_mps: float | None = Field(
+        default=None, ge=0, le=200, title="Speed by the paper's one-second differencing (m/s)"
+    )
+    heading_differenced_deg: float | None = Field(
+        default=None, ge=0, lt=360, title="Heading by the paper's one-second differencing (deg)"
+    )

@@ -1,0 +1,54 @@
+"""``python -m services.backend``: the back end (ingest, REST API, live stream, web workstation)."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import logging
+import signal
+import sys
+from types import FrameType
+
+from pydantic import ValidationError
+
+from services.backend.app import API_VERSION, TITLE, route_specs
+from services.backend.config import BackendSettings
+from services.backend.http.openapi import document
+from services.backend.server import HttpServer
+from services.backend.service import Backend
+
+logger = logging.getLogger("services.backend")
+
+
+def _terminate(_signum: int, _frame: FrameType | None) -> None:
+    raise SystemExit(0)
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Run until SIGTERM or Ctrl-C; ``--openapi`` prints the OpenAPI document instead."""
+    parser = argparse.ArgumentParser(prog="python -m services.backend", description=__doc__.splitlines()[0])
+    parser.add_argument("--openapi", action="store_true", help="print the OpenAPI document and exit")
+    args = parser.parse_args(argv)
+    if args.openapi:
+        print(json.dumps(document(route_specs(), title=TITLE, version=API_VERSION), indent=2))
+        return 0
+    logging.basicConfig(level=logging.INFO, format="%(asctime)s %(levelname)s %(name)s: %(message)s")
+    try:
+        settings = BackendSettings()
+    except ValidationError as exc:
+        print(f"invalid back-end configuration:\n{exc}", file=sys.stderr)
+        return 2
+    backend = Backend(settings)
+    signal.signal(signal.SIGTERM, _terminate)
+    try:
+        backend.start()
+        HttpServer(backend.app, settings).run()
+    except KeyboardInterrupt:
+        pass
+    finally:
+        backend.stop()
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,1 @@
+"""Assets (latest status and pose), their downsampled telemetry track, and service availability."""

@@ -1,0 +1,1 @@
+"""Events: localized objects (per-frame fixes on the ground) with filters, GeoJSON and CSV."""

@@ -1,0 +1,1 @@
+"""USV obstacles with filters and GeoJSON."""

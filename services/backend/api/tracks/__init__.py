@@ -1,0 +1,1 @@
+"""Tracks: single-object tracks with state, position, speed, heading and trajectory."""

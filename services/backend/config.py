@@ -1,0 +1,114 @@
+"""Typed configuration of the back end, read from the environment (``INUS_BACKEND_*``, ``MONGO_URI``)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Literal
+
+from pydantic import Field, SecretStr, field_validator, model_validator
+from pydantic_settings import BaseSettings, SettingsConfigDict
+
+from services.backend.security.passwords import weakness
+
+REPO_ROOT = Path(__file__).resolve().parents[2]
+
+DAY_S = 86_400
+DEFAULT_RETENTION_S: dict[str, int] = {
+    "localized": 30 * DAY_S,
+    "detections": DAY_S,
+    "telemetry": 30 * DAY_S,
+    "asset_status": 30 * DAY_S,
+    "track_updates": 7 * DAY_S,
+    "track_points": 30 * DAY_S,
+    "tracks": 90 * DAY_S,
+    "obstacles": 30 * DAY_S,
+    "commands": 365 * DAY_S,
+    "command_log": 365 * DAY_S,
+    "dead_letters": 7 * DAY_S,
+}
+
+
+class BackendSettings(BaseSettings):
+    """Everything the back end can be told; every field is documented by its title."""
+
+    model_config = SettingsConfigDict(env_prefix="INUS_BACKEND_", extra="forbid", populate_by_name=True)
+
+    mode: Literal["development", "production"] = Field(
+        default="development", title="production refuses weak secrets and the development HTTP server"
+    )
+    instance: str = Field(default="0", pattern=r"^[A-Za-z0-9_-]{1,64}$", title="Instance name (bus presence)")
+    host: str = Field(default="127.0.0.1", title="HTTP listen address")
+    port: int = Field(default=8080, ge=0, le=65535, title="HTTP listen port (0: a free one)")
+    server: Literal["waitress", "werkzeug"] = Field(
+        default="waitress", title="HTTP server: waitress (production) or Werkzeug's threaded development server"
+    )
+    http_threads: int = Field(default=32, ge=2, le=1024, title="HTTP worker threads (each live stream holds one)")
+    mongo_uri: str = Field(
+        default="mongodb://127.0.0.1:27017", validation_alias="MONGO_URI", title="MongoDB connection URI"
+    )
+    startup_timeout_s: float = Field(default=60.0, gt=0, title="How long to wait for the database at start")
+    database: str = Field(default="inus", pattern=r"^[A-Za-z0-9_-]{1,63}$", title="Database name")
+    mongo_timeout_ms: int = Field(default=3000, ge=100, le=60_000, title="Server selection / socket timeout (ms)")
+    retention_s: dict[str, int] = Field(
+        default_factory=lambda: dict(DEFAULT_RETENTION_S),
+        title="Seconds each collection keeps a document, from its own time; 0 keeps forever; unnamed: default",
+    )
+    retention_interval_s: float = Field(default=300.0, gt=0, title="How often expired documents are deleted (s)")
+    command_timeout_s: float = Field(default=10.0, gt=0, le=3600, title="A command without acknowledgement times out")
+    ingest_batch_max: int = Field(default=1000, ge=1, le=20_000, title="Most messages written in one batch")
+    ingest_batch_wait_ms: float = Field(default=5.0, ge=0, le=1000, title="How long a batch waits to fill (ms)")
+    ingest_receive_maximum: int = Field(
+        default=2000, ge=1, le=65535, title="Unacknowledged QoS 1 messages the broker may send the ingest"
+    )
+    history_interval_s: float = Field(default=1.0, gt=0, title="Telemetry history keeps one sample per asset per ...")
+    trajectory_interval_s: float = Field(default=1.0, gt=0, title="Track trajectories keep one point per ...")
+    trajectory_max_points: int = Field(default=500, ge=2, le=100_000, title="Most trajectory points in a response")
+    page_max: int = Field(default=1000, ge=10, le=10_000, title="Largest page a client may ask for")
+    csv_max_rows: int = Field(default=100_000, ge=1, title="Most rows in one CSV export")
+    session_ttl_s: int = Field(default=12 * 3600, ge=60, title="Lifetime of a login session token (s)")
+    token_cache_s: float = Field(default=2.0, ge=0, le=60, title="How long a checked token is trusted without a lookup")
+    login_max_failures: int = Field(default=5, ge=1, title="Failed logins per user name within the window")
+    login_max_attempts_per_ip: int = Field(
+        default=30, ge=1, title="Login attempts per client address within the window"
+    )
+    login_window_s: float = Field(default=300.0, gt=0, title="Login rate-limit window (s)")
+    trust_forwarded_for: bool = Field(default=False, title="Take the client address from X-Forwarded-For (proxy)")
+    admin_username: str = Field(default="admin", pattern=r"^[A-Za-z0-9_.@-]{1,64}$", title="Initial admin user name")
+    admin_password: SecretStr | None = Field(default=None, title="Initial admin password (created when missing)")
+    min_password_length: int = Field(default=12, ge=8, le=256, title="Shortest password accepted for a user")
+    webui_dir: Path = Field(default=REPO_ROOT / "webui" / "dist", title="Built web workstation served at /")
+    csp_img_src: list[str] = Field(default_factory=list, title="Extra image sources allowed by the CSP (map tiles)")
+    csp_connect_src: list[str] = Field(default_factory=list, title="Extra connect sources allowed by the CSP (WHEP)")
+    stream_poll_s: float = Field(default=0.25, gt=0, le=10, title="How often the live stream looks for new entries")
+    stream_keepalive_s: float = Field(default=15.0, gt=0, title="Comment sent on an idle live stream every ... (s)")
+    stream_gap_grace_s: float = Field(
+        default=2.0, ge=0, le=60, title="How long the stream waits for a sequence number still being written"
+    )
+    stream_buffer: int = Field(default=10_000, ge=100, title="Recent stream entries kept in memory")
+
+    @field_validator("retention_s")
+    @classmethod
+    def _known_collections(cls, value: dict[str, int]) -> dict[str, int]:
+        unknown = sorted(set(value) - set(DEFAULT_RETENTION_S))
+        if unknown:
+            raise ValueError(f"no retention for unknown collections {unknown}; known: {sorted(DEFAULT_RETENTION_S)}")
+        if any(v < 0 for v in value.values()):
+            raise ValueError("retention must be >= 0 seconds")
+        return {**DEFAULT_RETENTION_S, **value}
+
+    @model_validator(mode="after")
+    def _production(self) -> BackendSettings:
+        if self.mode != "production":
+            return self
+        if self.server != "waitress":
+            raise ValueError("production mode needs server=waitress")
+        password = self.admin_password.get_secret_value() if self.admin_password else ""
+        reason = weakness(self.admin_username, password, self.min_password_length)
+        if reason:
+            raise ValueError(f"INUS_BACKEND_ADMIN_PASSWORD refused in production: {reason}")
+        return self
+
+    @property
+    def production(self) -> bool:
+        """Whether the back end runs in production mode."""
+        return self.mode == "production"

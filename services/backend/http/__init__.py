@@ -1,0 +1,1 @@
+"""HTTP plumbing shared by the API domains: routing with typed parameters, auth, errors, formats."""

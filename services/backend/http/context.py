@@ -1,0 +1,62 @@
+"""What request handlers share: settings, store, metrics, the bus for commands, the live-stream hub."""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from typing import TYPE_CHECKING
+
+from flask import current_app
+
+from services.backend.config import BackendSettings
+from services.backend.metrics import Metrics
+from services.backend.security.principals import TokenCache
+from services.backend.security.ratelimit import SlidingWindow
+from services.backend.store.database import Store
+
+if TYPE_CHECKING:
+    from services.backend.live.hub import StreamHub
+    from shared.bus import Bus
+
+EXTENSION = "inus_backend"
+
+
+@dataclass
+class Limits:
+    """Login rate limits: failures per user name, attempts per client address."""
+
+    failures: SlidingWindow
+    attempts: SlidingWindow
+
+    @classmethod
+    def from_settings(cls, settings: BackendSettings) -> Limits:
+        """Limits as configured."""
+        return cls(
+            SlidingWindow(settings.login_max_failures, settings.login_window_s),
+            SlidingWindow(settings.login_max_attempts_per_ip, settings.login_window_s),
+        )
+
+
+@dataclass
+class BackendContext:
+    """Everything a request may need; one per application."""
+
+    settings: BackendSettings
+    store: Store
+    metrics: Metrics
+    hub: StreamHub
+    bus: Bus | None = None
+    limits: Limits = field(init=False)
+    token_cache: TokenCache = field(init=False)
+    bus_problem: Callable[[], str | None] = field(default=lambda: None)
+    ingest_pending: Callable[[], int] = field(default=lambda: 0)
+
+    def __post_init__(self) -> None:
+        self.limits = Limits.from_settings(self.settings)
+        self.token_cache = TokenCache(self.settings.token_cache_s)
+
+
+def ctx() -> BackendContext:
+    """The context of the current application."""
+    context: BackendContext = current_app.extensions[EXTENSION]
+    return context

@@ -1,0 +1,73 @@
+"""Live-stream channels: each is a collection whose documents carry a stream sequence, and a renderer.
+
+Other domains add channels with :func:`register` (issue 9 adds alerts and object-level events).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import Any
+
+from services.backend.api.assets.service import telemetry_sample
+from services.backend.api.obstacles.models import ObstacleItem
+from services.backend.store import assets, commands, events, obstacles, tracks
+from services.backend.store.documents import public, to_model
+from shared.contracts.assets import AssetStatus
+from shared.contracts.detections import Detections
+from shared.contracts.localization import LocalizedObject
+from shared.contracts.tracks import TrackUpdate
+
+Render = Callable[[dict[str, Any]], dict[str, Any]]
+
+
+@dataclass(frozen=True, slots=True)
+class Channel:
+    """A named stream of one collection's sequenced documents."""
+
+    name: str
+    collection: str
+    render: Render
+    description: str
+
+
+def _contract(model: Any) -> Render:
+    return lambda doc: to_model(model, doc).model_dump(mode="json")
+
+
+def _command_event(doc: dict[str, Any]) -> dict[str, Any]:
+    out = public(doc)
+    out["time"] = doc["time"].isoformat()
+    return {k: v for k, v in out.items() if k != "id"} | {"entry_id": doc["_id"]}
+
+
+CHANNELS: dict[str, Channel] = {}
+
+
+def register(channel: Channel) -> None:
+    """Add a channel (names are unique)."""
+    if channel.name in CHANNELS:
+        raise ValueError(f"channel {channel.name!r} exists already")
+    CHANNELS[channel.name] = channel
+
+
+for _channel in (
+    Channel("localized", events.LOCALIZED, _contract(LocalizedObject), "New localized objects (LocalizedObject)"),
+    Channel("detections", events.DETECTIONS, _contract(Detections), "Per-frame detections (Detections)"),
+    Channel("tracks", tracks.TRACK_UPDATES, _contract(TrackUpdate), "Track updates (TrackUpdate)"),
+    Channel("assets", assets.ASSET_STATUS, _contract(AssetStatus), "Asset status changes (AssetStatus)"),
+    Channel(
+        "telemetry",
+        assets.TELEMETRY,
+        lambda doc: telemetry_sample(doc).model_dump(mode="json"),
+        "Asset poses, downsampled (Telemetry)",
+    ),
+    Channel("obstacles", obstacles.OBSTACLES, _contract(ObstacleItem), "USV obstacles (ObstacleItem)"),
+    Channel(
+        "commands",
+        commands.COMMAND_LOG,
+        _command_event,
+        "Command steps: issued, ack, timeout, unsent (command_id, event, status, ...)",
+    ),
+):
+    register(_channel)

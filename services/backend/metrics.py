@@ -1,0 +1,51 @@
+"""Prometheus metrics of one back end: ingest counts and lag, HTTP latency, live-stream clients."""
+
+from __future__ import annotations
+
+from prometheus_client import CollectorRegistry, Counter, Gauge, Histogram
+
+_LAG_BUCKETS = (0.005, 0.01, 0.025, 0.05, 0.1, 0.25, 0.5, 1, 2.5, 5, 10, 30, 60, 300)
+_HTTP_BUCKETS = (0.001, 0.0025, 0.005, 0.01, 0.025, 0.05, 0.1, 0.25, 0.5, 1, 2.5, 10)
+
+
+class Metrics:
+    """The metric objects, registered in a registry of their own (one per application)."""
+
+    def __init__(self) -> None:
+        self.registry = CollectorRegistry()
+        r = self.registry
+        self.ingested = Counter(
+            "inus_backend_messages_ingested", "Messages stored, per topic kind", ["kind"], registry=r
+        )
+        self.rejected = Counter(
+            "inus_backend_messages_rejected",
+            "Messages refused, per topic kind and reason",
+            ["kind", "reason"],
+            registry=r,
+        )
+        self.dead_letters = Counter(
+            "inus_backend_dead_letters", "Dead letters published by services, per service", ["service"], registry=r
+        )
+        self.lag = Histogram(
+            "inus_backend_ingest_lag_seconds",
+            "From a message's timestamp to its storage",
+            buckets=_LAG_BUCKETS,
+            registry=r,
+        )
+        self.batch_size = Histogram(
+            "inus_backend_ingest_batch_messages",
+            "Messages per stored batch",
+            buckets=(1, 10, 50, 100, 250, 500, 1000, 2500, 5000),
+            registry=r,
+        )
+        self.pending = Gauge("inus_backend_ingest_pending", "Messages received but not yet stored", registry=r)
+        self.store_retries = Counter("inus_backend_store_retries", "Batch writes retried (database down)", registry=r)
+        self.http = Histogram(
+            "inus_backend_http_request_seconds",
+            "HTTP request latency, per method, route and status",
+            ["method", "route", "status"],
+            buckets=_HTTP_BUCKETS,
+            registry=r,
+        )
+        self.stream_clients = Gauge("inus_backend_stream_clients", "Connected live-stream clients", registry=r)
+        self.commands = Counter("inus_backend_commands", "Commands issued, per kind", ["kind"], registry=r)

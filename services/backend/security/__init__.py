@@ -1,0 +1,1 @@
+"""Password hashing, token handling and login rate limits."""

@@ -1,0 +1,110 @@
+"""Wiring: store, ingest (bus -> batches -> store), live-stream hub, command sweeper and the web app."""
+
+from __future__ import annotations
+
+import logging
+import time
+
+from pymongo.errors import ConnectionFailure
+
+from services.backend.api.users.service import ensure_admin
+from services.backend.app import create_app
+from services.backend.batching import Batcher
+from services.backend.config import BackendSettings
+from services.backend.deferred_bus import DeferredAckBus
+from services.backend.http.context import BackendContext
+from services.backend.ingest import SUBSCRIBED, Ingest
+from services.backend.live.hub import StreamHub
+from services.backend.metrics import Metrics
+from services.backend.store.database import Store
+from services.backend.sweeper import Periodic, apply_retention, expire_commands
+from shared.bus import BusSettings
+
+logger = logging.getLogger(__name__)
+
+SERVICE = "backend"
+SHARE_GROUP = "backend"
+COMMAND_SWEEP_S = 0.25
+
+
+class Backend:
+    """One back-end instance: ``start()`` connects everything, ``app`` serves HTTP, ``stop()`` ends it."""
+
+    def __init__(self, settings: BackendSettings, bus_settings: BusSettings | None = None) -> None:
+        self.settings = settings
+        self.metrics = Metrics()
+        self.store = Store(settings)
+        self.hub = StreamHub(
+            self.store.db, poll_s=settings.stream_poll_s, gap_grace_s=settings.stream_gap_grace_s,
+            buffer=settings.stream_buffer,
+        )  # fmt: skip
+        bus_config = (bus_settings or BusSettings()).model_copy(
+            update={"receive_maximum": settings.ingest_receive_maximum}
+        )
+        self.bus = DeferredAckBus(bus_config, service=SERVICE, instance=settings.instance)
+        self.bus.on_reject = lambda kind, _reason: self.metrics.rejected.labels(kind=kind, reason="invalid").inc()
+        self.ingest = Ingest(
+            self.store.db, self.metrics, history_interval_s=settings.history_interval_s,
+            trajectory_interval_s=settings.trajectory_interval_s,
+        )  # fmt: skip
+        self.ingest.listeners.append(self.hub.wake)
+        self.batcher: Batcher | None = None
+        db = self.store.db
+        self.housekeeping = [
+            Periodic("command-timeouts", COMMAND_SWEEP_S, lambda: expire_commands(db, self.hub.wake)),
+            Periodic("retention", settings.retention_interval_s, lambda: apply_retention(db, settings.retention_s)),
+        ]
+        self.context = BackendContext(
+            settings, self.store, self.metrics, self.hub, self.bus, bus_problem=self._bus_problem,
+            ingest_pending=lambda: len(self.batcher) if self.batcher is not None else 0,
+        )  # fmt: skip
+        self.app = create_app(self.context)
+
+    def _bus_problem(self) -> str | None:
+        if self.bus.connected:
+            return None
+        return self.bus.last_error or "not connected to the broker"
+
+    def _setup_store(self) -> None:
+        deadline = time.monotonic() + self.settings.startup_timeout_s
+        while True:
+            try:
+                self.store.setup()
+                return
+            except ConnectionFailure as exc:
+                if time.monotonic() > deadline:
+                    raise
+                logger.warning("database not reachable yet (%s); retrying", exc)
+                time.sleep(1.0)
+
+    def start(self) -> Backend:
+        """Prepare the store (indexes, initial admin), then consume the bus and follow the stream."""
+        self._setup_store()
+        generated = ensure_admin(db=self.store.db, settings=self.settings)
+        if generated is not None:
+            logger.warning(
+                "created admin %r with the generated password %s (development mode: set INUS_BACKEND_ADMIN_PASSWORD)",
+                self.settings.admin_username,
+                generated,
+            )
+        self.hub.start()
+        self.batcher = Batcher(
+            self.ingest.store, self.metrics, max_batch=self.settings.ingest_batch_max,
+            wait_s=self.settings.ingest_batch_wait_ms / 1000, max_pending=self.settings.ingest_receive_maximum,
+        )  # fmt: skip
+        for topic_filter in SUBSCRIBED:
+            self.bus.subscribe_deferred(topic_filter, self.batcher.put, share_group=SHARE_GROUP)
+        self.bus.start()
+        for job in self.housekeeping:
+            job.start()
+        return self
+
+    def stop(self) -> None:
+        """Stop consuming (unstored messages stay unacknowledged), then the workers, then the store."""
+        self.bus.stop()
+        if self.batcher is not None:
+            self.batcher.stop()
+        for job in self.housekeeping:
+            job.stop()
+        self.hub.stop()
+        self.store.close()

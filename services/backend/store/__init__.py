@@ -1,0 +1,1 @@
+"""MongoDB access: one module per collection family, indexes and retention in ``schema``."""

@@ -1,0 +1,99 @@
+"""Fixtures of the browser tests: the platform on the real broker and database, and Debian's Chromium."""
+
+from __future__ import annotations
+
+import shutil
+from collections.abc import Iterator
+from pathlib import Path
+from typing import Any
+
+import pytest
+
+from shared.contracts import topics
+from tests.e2e import messages as m
+from tests.e2e.harness import CHROMIUM, CHROMIUM_ARGS, WEBUI_DIST, Platform, artifacts_dir, start_platform
+from tests.fixtures.mosquitto import DevBroker
+
+ASSET, CAMERA = "uav1", "eo"
+OFFLINE_ASSET = "cam2"
+
+
+@pytest.fixture(scope="session")
+def artifacts() -> Path:
+    """The screenshot folder (printed so a person can look)."""
+    path = artifacts_dir()
+    print(f"\nscreenshots: {path}")
+    return path
+
+
+@pytest.fixture(scope="module")
+def platform(mqtt_dev_broker: DevBroker, mongo_uri: str) -> Iterator[Platform]:
+    """Back end (HTTP), anonymous broker, nx-27017, and the ingest's WHEP server with a synthetic camera."""
+    if not (WEBUI_DIST / "index.html").is_file():
+        pytest.fail("webui/dist is not built: run `make webui` (cd webui && npm ci && npm run build)")
+    p = start_platform(mqtt_dev_broker.host, mqtt_dev_broker.port, mongo_uri, video=(ASSET, CAMERA))
+    try:
+        assert p.whep is not None
+        p.publish(m.status(ASSET, CAMERA, p.whep.url_for(ASSET, CAMERA)), retain=True)
+        p.publish(m.telemetry(ASSET))
+        yield p
+    finally:
+        for asset in (ASSET, OFFLINE_ASSET):
+            p.publisher.publish(topics.asset_status(asset), b"", retain=True)  # leave no retained status behind
+        p.stop()
+
+
+@pytest.fixture(scope="module")
+def browser() -> Iterator[Any]:
+    """Headless Debian Chromium through Playwright."""
+    if shutil.which(CHROMIUM) is None:
+        pytest.fail("Debian's chromium is missing: apt-get install chromium (make system-deps)")
+    from playwright.sync_api import sync_playwright
+
+    with sync_playwright() as pw:
+        b = pw.chromium.launch(executable_path=CHROMIUM, args=CHROMIUM_ARGS, headless=True)
+        try:
+            yield b
+        finally:
+            b.close()
+
+
+class Session:
+    """A logged-in page and the console errors it produced."""
+
+    def __init__(self, browser: Any, platform: Platform, role: str) -> None:
+        self.context = browser.new_context(viewport={"width": 1600, "height": 900})
+        self.page = self.context.new_page()
+        self.errors: list[str] = []
+        self.page.on("console", lambda m: self.errors.append(m.text) if m.type == "error" else None)
+        self.page.on("pageerror", lambda e: self.errors.append(f"page error: {e}"))
+        self.page.goto(platform.url + "/")
+        login(self.page, role)
+
+    def close(self) -> None:
+        self.context.close()
+
+
+def login(page: Any, role: str) -> None:
+    from tests.e2e.harness import PASSWORDS
+
+    page.fill("#login-user", role)
+    page.fill("#login-pass", PASSWORDS[role])
+    page.click("#login-submit")
+    page.wait_for_selector("body.ready", timeout=10_000)
+
+
+@pytest.fixture(scope="module")
+def officer(browser: Any, platform: Platform) -> Iterator[Session]:
+    """The officer's page, shared by the tests of a module in order."""
+    s = Session(browser, platform, "officer")
+    try:
+        yield s
+    finally:
+        s.close()
+
+
+@pytest.fixture
+def page(officer: Session) -> Any:
+    """The officer's page."""
+    return officer.page

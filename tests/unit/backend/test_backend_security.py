@@ -1,0 +1,70 @@
+"""Password hashing, token digests and login rate limits."""
+
+from __future__ import annotations
+
+import pytest
+
+from services.backend.security.passwords import hash_password, verify_password, weakness
+from services.backend.security.principals import Principal, Role, TokenCache
+from services.backend.security.ratelimit import SlidingWindow
+from services.backend.security.tokens import PREFIX, digest, new_token
+
+
+def test_password_hash_is_salted_and_verifies() -> None:
+    first, second = hash_password("correct horse battery"), hash_password("correct horse battery")
+    assert first != second and first.startswith("scrypt$")
+    assert "correct horse" not in first
+    assert verify_password("correct horse battery", first)
+    assert not verify_password("correct horse batterY", first)
+    assert not verify_password("anything", None)
+    assert not verify_password("anything", "md5$abc")
+    assert not verify_password("anything", "scrypt$garbage")
+
+
+@pytest.mark.parametrize(
+    ("password", "problem"),
+    [("", "empty"), ("short", "shorter"), ("password123", "default"), ("admin-is-the-boss-1", "user name")],
+)
+def test_weak_passwords_are_named(password: str, problem: str) -> None:
+    reason = weakness("admin", password, 8)
+    assert reason is not None and problem in reason
+
+
+def test_strong_password_accepted() -> None:
+    assert weakness("admin", "tangerine-orbit-42", 12) is None
+
+
+def test_tokens_are_random_and_stored_as_digests() -> None:
+    token = new_token()
+    assert token.startswith(PREFIX) and len(token) > 40 and token != new_token()
+    assert digest(token) == digest(token) and len(digest(token)) == 64 and token not in digest(token)
+
+
+def test_sliding_window_limits_and_recovers() -> None:
+    now = [0.0]
+    window = SlidingWindow(3, 60.0, clock=lambda: now[0])
+    for _ in range(3):
+        assert window.retry_after("u") == 0
+        window.add("u")
+    assert window.retry_after("u") == pytest.approx(60.0)
+    assert window.retry_after("other") == 0
+    now[0] = 30.0
+    assert window.retry_after("u") == pytest.approx(30.0)
+    now[0] = 60.5
+    assert window.retry_after("u") == 0
+    window.add("u")
+    window.clear("u")
+    assert window.retry_after("u") == 0
+
+
+def test_roles_rank_and_token_cache() -> None:
+    officer = Principal("o", Role.OFFICER, "session", "d1")
+    assert officer.may(Role.VIEWER) and officer.may(Role.OFFICER) and not officer.may(Role.ADMIN)
+    cache = TokenCache(60)
+    cache.put("d1", officer)
+    assert cache.get("d1") is officer
+    cache.drop("d1")
+    assert cache.get("d1") is None
+    off = TokenCache(0)
+    off.put("d1", officer)
+    assert off.get("d1") is None

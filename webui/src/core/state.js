@@ -1,0 +1,157 @@
+// What the workstation knows: assets, objects (events), tracks, obstacles, alerts; every list capped.
+
+import { Emitter } from "./emitter.js";
+import { ms } from "./format.js";
+
+export const LIMITS = {
+  objects: 500,
+  trajectoryPoints: 300,
+  tracks: 200,
+  obstacles: 1000,
+  alerts: 200,
+};
+
+/** Drop the oldest entries of an insertion-ordered Map beyond `max`; `onDrop(value)` for each. */
+function cap(map, max, onDrop) {
+  while (map.size > max) {
+    const [key, value] = map.entries().next().value;
+    map.delete(key);
+    if (onDrop) onDrop(value, key);
+  }
+}
+
+export class State extends Emitter {
+  constructor() {
+    super();
+    this.assets = new Map();
+    this.objects = new Map();
+    this.tracks = new Map();
+    this.obstacles = new Map();
+    this.alerts = new Map();
+    this.zones = new Map();
+  }
+
+  asset(name) {
+    let a = this.assets.get(name);
+    if (!a) {
+      a = { name, status: null, telemetry: null, lastTelemetryMs: NaN, lastStatusMs: NaN };
+      this.assets.set(name, a);
+    }
+    return a;
+  }
+
+  /**
+   * An AssetStatus from the stream (`live`), or an AssetItem from the REST snapshot. Live statuses apply
+   * in arrival order: a last will is written when its client connects, so it is always older than the
+   * online statuses sent after it, yet it is the newest news. A snapshot only fills in assets not yet heard.
+   */
+  applyAsset(item, live = false) {
+    const a = this.asset(item.asset);
+    const time = ms(item.status_time || item.timestamp);
+    if (item.state && (live || !a.status)) {
+      a.status = {
+        kind: item.kind,
+        state: item.state,
+        cameras: item.cameras || [],
+        lidars: item.lidars || [],
+        reason: item.reason || null,
+        last_telemetry: item.last_telemetry || null,
+      };
+      a.lastStatusMs = time;
+    }
+    if (item.telemetry) this.applyTelemetry(item.telemetry, false);
+    this.emit("asset", a);
+  }
+
+  applyTelemetry(sample, notify = true) {
+    const a = this.asset(sample.asset);
+    const t = ms(sample.sample_time);
+    if (t < a.lastTelemetryMs) return;
+    a.telemetry = sample;
+    a.lastTelemetryMs = t;
+    if (notify) this.emit("asset", a);
+  }
+
+  /** A LocalizedObject: one entry per object id, moved to the newest end, with its trajectory. */
+  applyLocalized(fix) {
+    const key = fix.object_id;
+    const t = ms(fix.capture_time);
+    let o = this.objects.get(key);
+    if (o && t < o.lastMs) return o;
+    if (o) {
+      this.objects.delete(key);
+    } else {
+      o = { id: key, first: fix, firstMs: t, points: [], count: 0 };
+    }
+    o.fix = fix;
+    o.lastMs = t;
+    o.count += 1;
+    o.points.push([fix.position.lat, fix.position.lon, t]);
+    if (o.points.length > LIMITS.trajectoryPoints) o.points.splice(0, o.points.length - LIMITS.trajectoryPoints);
+    this.objects.set(key, o);
+    cap(this.objects, LIMITS.objects, (old) => this.emit("object-removed", old));
+    this.emit("object", o);
+    return o;
+  }
+
+  /** A TrackUpdate or a TrackItem. */
+  applyTrack(update) {
+    const id = update.track_id;
+    let tr = this.tracks.get(id);
+    if (tr) this.tracks.delete(id);
+    else tr = { id };
+    tr.asset = update.frame ? update.frame.asset : update.asset;
+    tr.camera = update.frame ? update.frame.camera : update.camera;
+    tr.state = update.state;
+    tr.tracker = update.tracker;
+    tr.label = update.label;
+    tr.box = update.box || null;
+    tr.updatedMs = update.frame ? ms(update.frame.capture_time) : ms(update.last_seen);
+    this.tracks.set(id, tr);
+    cap(this.tracks, LIMITS.tracks, (old) => this.emit("track-removed", old));
+    this.emit("track", tr, update);
+    return tr;
+  }
+
+  applyObstacle(item) {
+    const key = `${item.group}:${item.obstacle_id}`;
+    const prev = this.obstacles.get(key);
+    if (prev && ms(prev.capture_time) > ms(item.capture_time)) return;
+    this.obstacles.delete(key);
+    this.obstacles.set(key, item);
+    cap(this.obstacles, LIMITS.obstacles, (old, k) => this.emit("obstacle-removed", old, k));
+    this.emit("obstacle", item, key);
+  }
+
+  applyAlert(alert) {
+    this.alerts.delete(alert.id);
+    this.alerts.set(alert.id, alert);
+    cap(this.alerts, LIMITS.alerts);
+    this.emit("alert", alert);
+  }
+
+  applyZone(zone) {
+    this.zones.set(zone.id, zone);
+    this.emit("zone", zone);
+  }
+
+  removeZone(id) {
+    this.zones.delete(id);
+    this.emit("zone-removed", id);
+  }
+
+  /** Cameras of every asset as {asset, camera, info}. */
+  cameras() {
+    const out = [];
+    for (const a of this.assets.values()) {
+      for (const info of (a.status && a.status.cameras) || []) out.push({ asset: a.name, camera: info.camera, info });
+    }
+    return out;
+  }
+
+  camera(asset, camera) {
+    const a = this.assets.get(asset);
+    if (!a || !a.status) return null;
+    return a.status.cameras.find((c) => c.camera === camera) || null;
+  }
+}

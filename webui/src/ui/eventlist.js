@@ -1,0 +1,167 @@
+// The event list: one row per object, newest first, filters by class, asset and time; click to focus.
+
+import { el, setText } from "../core/dom.js";
+import { age, clock, latlon } from "../core/format.js";
+import { rendered } from "../core/probe.js";
+
+export const MAX_ROWS = 300;
+const WINDOWS = [
+  ["all", "Any time", Infinity],
+  ["5m", "Last 5 min", 5 * 60e3],
+  ["15m", "Last 15 min", 15 * 60e3],
+  ["1h", "Last hour", 60 * 60e3],
+];
+
+export class EventList {
+  constructor(root, state, snapshots, onFocus) {
+    this.state = state;
+    this.snapshots = snapshots;
+    this.onFocus = onFocus;
+    this.rows = new Map();
+    this.selected = null;
+    this.pending = false;
+    this.classSel = el(
+      "select",
+      { class: "filter", attrs: { "aria-label": "Filter by class", id: "filter-class" } },
+      ...["", "person", "vehicle", "vessel", "unknown"].map((v) => el("option", { attrs: { value: v }, text: v || "All classes" })),
+    );
+    this.assetSel = el("select", { class: "filter", attrs: { "aria-label": "Filter by asset", id: "filter-asset" } },
+      el("option", { attrs: { value: "" }, text: "All assets" }));
+    this.timeSel = el("select", { class: "filter", attrs: { "aria-label": "Filter by time", id: "filter-time" } },
+      ...WINDOWS.map(([v, t]) => el("option", { attrs: { value: v }, text: t })));
+    for (const s of [this.classSel, this.assetSel, this.timeSel]) s.addEventListener("change", () => this.refresh());
+    this.count = el("span", { class: "count", text: "0" });
+    this.list = el("ol", { class: "event-list", attrs: { id: "event-list", "aria-live": "off" } });
+    root.append(
+      el("div", { class: "panel-head" }, el("h2", { text: "Events" }), this.count),
+      el("div", { class: "filters" }, this.classSel, this.assetSel, this.timeSel),
+      this.list,
+    );
+    state.on("object", (o) => this.schedule(o));
+    state.on("object-removed", (o) => this.drop(o.id));
+    state.on("asset", (a) => this.addAsset(a.name));
+    setInterval(() => this.refreshAges(), 5000);
+  }
+
+  addAsset(name) {
+    if ([...this.assetSel.options].some((o) => o.value === name)) return;
+    this.assetSel.append(el("option", { attrs: { value: name }, text: name }));
+  }
+
+  passes(o) {
+    const f = o.fix;
+    if (this.classSel.value && f.label !== this.classSel.value) return false;
+    if (this.assetSel.value && f.asset !== this.assetSel.value) return false;
+    const w = WINDOWS.find(([v]) => v === this.timeSel.value);
+    if (w && Number.isFinite(w[2]) && Date.now() - o.lastMs > w[2]) return false;
+    return true;
+  }
+
+  /** Updates are batched to one DOM pass per animation frame (detections arrive at 5 frames/s). */
+  schedule(o) {
+    this.dirty = this.dirty || new Map();
+    this.dirty.set(o.id, o);
+    if (this.pending) return;
+    this.pending = true;
+    requestAnimationFrame(() => {
+      this.pending = false;
+      const batch = [...this.dirty.values()];
+      this.dirty.clear();
+      for (const obj of batch) this.upsert(obj);
+      this.trim();
+      setText(this.count, String(this.rows.size));
+    });
+  }
+
+  row(o) {
+    const thumb = el("img", { class: "thumb", attrs: { alt: "", hidden: true } });
+    const glyph = el("span", { class: `ev-dot ev-${o.fix.label}` });
+    const title = el("span", { class: "ev-title" });
+    const meta = el("span", { class: "ev-meta" });
+    const when = el("time", { class: "ev-time" });
+    const li = el("li", { class: "event", attrs: { tabindex: "-1", "data-id": o.id } }, thumb, glyph,
+      el("div", { class: "ev-body" }, title, meta), when);
+    li.addEventListener("click", () => this.select(o.id, true));
+    if (this.snapshots.available && o.fix.snapshot !== false) this.snapshots.show(o.id, thumb);
+    return { li, title, meta, when };
+  }
+
+  upsert(o) {
+    let r = this.rows.get(o.id);
+    if (!this.passes(o)) {
+      if (r) this.drop(o.id);
+      return;
+    }
+    if (!r) {
+      r = this.row(o);
+      this.rows.set(o.id, r);
+    }
+    const f = o.fix;
+    setText(r.title, `${f.label} ${Math.round(f.score * 100)}%`);
+    setText(r.meta, `${f.asset}/${f.camera} \u00b7 ${latlon(f.position.lat, f.position.lon)} \u00b7 \u00b1${f.uncertainty.ce90_m.toFixed(0)} m`);
+    setText(r.when, clock(o.lastMs));
+    r.when.title = age(o.lastMs);
+    if (this.list.firstChild !== r.li) this.list.prepend(r.li);
+    this.rows.delete(o.id);
+    this.rows.set(o.id, r);
+    rendered("list", o.id, o.lastMs);
+  }
+
+  trim() {
+    while (this.rows.size > MAX_ROWS) this.drop(this.rows.keys().next().value);
+  }
+
+  drop(id) {
+    const r = this.rows.get(id);
+    if (!r) return;
+    r.li.remove();
+    this.rows.delete(id);
+    if (this.selected === id) this.selected = null;
+  }
+
+  refresh() {
+    for (const id of [...this.rows.keys()]) this.drop(id);
+    const all = [...this.state.objects.values()].filter((o) => this.passes(o));
+    for (const o of all.slice(-MAX_ROWS)) this.upsert(o);
+    setText(this.count, String(this.rows.size));
+  }
+
+  refreshAges() {
+    if (this.timeSel.value !== "all") {
+      this.refresh();
+      return;
+    }
+    for (const [id, r] of this.rows) {
+      const o = this.state.objects.get(id);
+      if (o) r.when.title = age(o.lastMs);
+    }
+  }
+
+  select(id, focus) {
+    if (this.selected && this.rows.has(this.selected)) this.rows.get(this.selected).li.classList.remove("selected");
+    this.selected = id;
+    const r = this.rows.get(id);
+    if (r) {
+      r.li.classList.add("selected");
+      r.li.scrollIntoView({ block: "nearest" });
+    }
+    if (focus) this.onFocus(id);
+  }
+
+  /** Move the selection by `delta` rows (keyboard j/k). */
+  move(delta) {
+    const items = [...this.list.children];
+    if (!items.length) return;
+    const i = items.findIndex((li) => li.dataset.id === this.selected);
+    const next = items[Math.min(items.length - 1, Math.max(0, i < 0 ? 0 : i + delta))];
+    this.select(next.dataset.id, false);
+  }
+
+  focusSelected() {
+    if (this.selected) this.onFocus(this.selected);
+  }
+
+  focusFilter() {
+    this.classSel.focus();
+  }
+}

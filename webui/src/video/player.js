@@ -1,0 +1,292 @@
+// The video player: WHEP video, the box overlay synced to frames by capture time, box drawing and clicks.
+
+import { BoxTimeline } from "../core/timeline.js";
+import { contentRect, dragToBox, toDisplay, toImage } from "../core/scale.js";
+import { backoff } from "../core/sse.js";
+import { el, setText } from "../core/dom.js";
+import { rendered } from "../core/probe.js";
+import { WhepSession } from "./whep.js";
+
+const COLOURS = { person: "#ffb020", vehicle: "#3fb6ff", vessel: "#38e0b0", unknown: "#d0d6de" };
+const TRACK_COLOUR = "#ff4f6d";
+const DRAG_PX = 6;
+
+export class Player {
+  constructor(root, settings, { onBox, onPoint, onState }) {
+    this.settings = settings;
+    this.onBox = onBox;
+    this.onPoint = onPoint;
+    this.onState = onState || (() => {});
+    this.video = el("video", { class: "video", attrs: { autoplay: true, muted: true, playsinline: true } });
+    this.video.muted = true;
+    this.canvas = el("canvas", { class: "overlay" });
+    this.caption = el("div", { class: "video-caption", text: "No camera selected" });
+    this.root = el("div", { class: "player" }, this.video, this.canvas, this.caption);
+    root.append(this.root);
+    this.timeline = new BoxTimeline();
+    this.current = null;
+    this.session = null;
+    this.failures = 0;
+    this.retryTimer = null;
+    this.frameMs = NaN;
+    this.frameSeq = null;
+    this.lastFrameAt = 0;
+    this.canCommand = false;
+    this.pointMode = false;
+    this.drag = null;
+    this.drawn = new Set();
+    this.frames = 0;
+    this.syncSource = "none";
+    this.bindPointer();
+    this.loop();
+    settings.on("change", (c) => {
+      if ("videoDelayMs" in c && this.session) this.session.setDelay(settings.get("videoDelayMs"));
+    });
+    new ResizeObserver(() => this.resize()).observe(this.root);
+  }
+
+  /** Show `asset`/`camera` (`info`: its CameraInfo with whep_url, width, height); null to stop. */
+  async select(asset, camera, info) {
+    const key = asset ? `${asset}/${camera}` : null;
+    if (this.current && this.current.key === key && this.session) {
+      this.current.info = info;
+      return;
+    }
+    await this.leave();
+    this.timeline.clear();
+    this.current = key ? { key, asset, camera, info } : null;
+    this.failures = 0;
+    if (!key) {
+      setText(this.caption, "No camera selected");
+      return;
+    }
+    this.connect();
+  }
+
+  /** The camera's CameraInfo changed (stream state, WHEP URL, frame size). */
+  updateInfo(info) {
+    if (!this.current) return;
+    const urlChanged = info.whep_url !== (this.current.info && this.current.info.whep_url);
+    this.current.info = info;
+    if (urlChanged) {
+      this.leave().then(() => this.connect());
+    }
+  }
+
+  async connect() {
+    const cur = this.current;
+    clearTimeout(this.retryTimer);
+    if (!cur) return;
+    const url = cur.info && cur.info.whep_url;
+    if (!url) {
+      setText(this.caption, `${cur.key}: no live video endpoint`);
+      this.onState(cur, "no-video");
+      return;
+    }
+    setText(this.caption, `${cur.key}: connecting\u2026`);
+    this.onState(cur, "connecting");
+    const session = new WhepSession(url, {
+      delayMs: this.settings.get("videoDelayMs"),
+      onState: (s) => {
+        if (this.session !== session) return;
+        if (s === "failed" || s === "disconnected" || s === "closed") this.retry(`connection ${s}`);
+      },
+    });
+    this.session = session;
+    try {
+      const stream = await session.start();
+      if (this.session !== session) return;
+      this.video.srcObject = stream;
+      this.failures = 0;
+      setText(this.caption, cur.key);
+      this.onState(cur, "playing");
+      this.video.play().catch(() => {});
+    } catch (err) {
+      if (this.session === session) this.retry(err.message);
+    }
+  }
+
+  retry(reason) {
+    const cur = this.current;
+    if (!cur) return;
+    const delay = backoff(this.failures++, 1000, 20000);
+    setText(this.caption, `${cur.key}: ${reason}; retrying in ${Math.round(delay / 1000)} s`);
+    this.onState(cur, "retrying");
+    const old = this.session;
+    this.session = null;
+    if (old) old.stop();
+    clearTimeout(this.retryTimer);
+    this.retryTimer = setTimeout(() => this.connect(), delay);
+  }
+
+  async leave() {
+    clearTimeout(this.retryTimer);
+    const old = this.session;
+    this.session = null;
+    this.video.srcObject = null;
+    this.frameMs = NaN;
+    if (old) await old.stop();
+  }
+
+  /**
+   * Boxes of one frame of the shown camera under `key` ("det:<detector>" or "track:<id>"):
+   * item = {kind, seq, boxes: [{box, label, text}]}, or null to hide the key from `captureMs` on.
+   */
+  addBox(asset, camera, key, captureMs, item) {
+    if (!this.current || this.current.asset !== asset || this.current.camera !== camera) return;
+    this.timeline.add(key, captureMs, item);
+  }
+
+  setCommand(allowed) {
+    this.canCommand = allowed;
+    this.root.classList.toggle("readonly", !allowed);
+  }
+
+  setPointMode(on) {
+    this.pointMode = on && this.canCommand;
+    this.root.classList.toggle("point-mode", this.pointMode);
+  }
+
+  /** Size of the camera image that boxes are in (CameraInfo), else the decoded video size. */
+  frameSize() {
+    const info = this.current && this.current.info;
+    if (info && info.width && info.height) return { w: info.width, h: info.height };
+    return { w: this.video.videoWidth || 1280, h: this.video.videoHeight || 720 };
+  }
+
+  rect() {
+    const f = this.frameSize();
+    const pw = this.video.videoWidth || f.w;
+    const ph = this.video.videoHeight || f.h;
+    return contentRect(this.canvas.clientWidth, this.canvas.clientHeight, pw, ph);
+  }
+
+  resize() {
+    const dpr = window.devicePixelRatio || 1;
+    this.canvas.width = Math.round(this.canvas.clientWidth * dpr);
+    this.canvas.height = Math.round(this.canvas.clientHeight * dpr);
+  }
+
+  bindPointer() {
+    const pos = (ev) => {
+      const r = this.canvas.getBoundingClientRect();
+      return { x: ev.clientX - r.left, y: ev.clientY - r.top };
+    };
+    this.canvas.addEventListener("pointerdown", (ev) => {
+      if (!this.canCommand || !this.current || ev.button !== 0) return;
+      this.canvas.setPointerCapture(ev.pointerId);
+      this.drag = { a: pos(ev), b: pos(ev) };
+    });
+    this.canvas.addEventListener("pointermove", (ev) => {
+      if (this.drag) this.drag.b = pos(ev);
+    });
+    this.canvas.addEventListener("pointerup", (ev) => {
+      const drag = this.drag;
+      this.drag = null;
+      if (!drag || !this.current) return;
+      drag.b = pos(ev);
+      const f = this.frameSize();
+      const rect = this.rect();
+      const moved = Math.hypot(drag.b.x - drag.a.x, drag.b.y - drag.a.y);
+      if (moved >= DRAG_PX) {
+        const box = dragToBox(drag.a, drag.b, rect, f.w, f.h);
+        if (box) this.onBox(this.current, box, this.frameSeq);
+      } else if (this.pointMode) {
+        const p = toImage(drag.a.x, drag.a.y, rect, f.w, f.h);
+        this.onPoint(this.current, { u: p.u, v: p.v, frame_seq: this.frameSeq });
+      }
+    });
+    this.canvas.addEventListener("pointercancel", () => {
+      this.drag = null;
+    });
+  }
+
+  /**
+   * The capture time (epoch ms) of the frame on screen. Chromium gives remote WebRTC frames a
+   * `captureTime` (sender clock mapped to ours through RTCP sender reports); without it the frame is
+   * taken as captured when it was received, less nothing (loopback) plus the configured clock offset.
+   */
+  frameTime(now, metadata) {
+    const offset = this.settings.get("clockOffsetMs");
+    if (metadata && typeof metadata.captureTime === "number" && metadata.captureTime > 0) {
+      this.syncSource = "captureTime";
+      return performance.timeOrigin + metadata.captureTime + offset;
+    }
+    if (metadata && typeof metadata.receiveTime === "number" && metadata.receiveTime > 0) {
+      this.syncSource = "receiveTime";
+      return performance.timeOrigin + metadata.receiveTime + offset;
+    }
+    this.syncSource = "clock";
+    return Date.now() - this.settings.get("videoDelayMs") + offset;
+  }
+
+  loop() {
+    const onFrame = (now, metadata) => {
+      this.frames += 1;
+      this.frameMs = this.frameTime(now, metadata);
+      this.lastFrameAt = performance.now();
+      this.draw(this.frameMs);
+      this.video.requestVideoFrameCallback(onFrame);
+    };
+    if ("requestVideoFrameCallback" in HTMLVideoElement.prototype) this.video.requestVideoFrameCallback(onFrame);
+    const tick = () => {
+      // no frame for a while (no video, or a stalled stream): draw against the wall clock so boxes still show
+      if (performance.now() - this.lastFrameAt > 500) this.draw(Date.now() - this.settings.get("videoDelayMs"));
+      else if (this.drag) this.draw(this.frameMs);
+      this.timeline.prune(Date.now());
+      requestAnimationFrame(tick);
+    };
+    requestAnimationFrame(tick);
+  }
+
+  draw(frameMs) {
+    const ctx = this.canvas.getContext("2d");
+    const dpr = window.devicePixelRatio || 1;
+    ctx.setTransform(dpr, 0, 0, dpr, 0, 0);
+    ctx.clearRect(0, 0, this.canvas.width, this.canvas.height);
+    if (!this.current) return;
+    const f = this.frameSize();
+    const rect = this.rect();
+    const hold = this.settings.get("boxHoldMs");
+    const seen = new Set();
+    let seq = null;
+    for (const e of this.timeline.at(frameMs, hold, this.settings.get("boxLeadMs"))) {
+      const track = e.item.kind === "track";
+      for (const b of e.item.boxes) {
+        const d = toDisplay(b.box, rect, f.w, f.h);
+        ctx.lineWidth = track ? 3 : 2;
+        ctx.strokeStyle = track ? TRACK_COLOUR : COLOURS[b.label] || COLOURS.unknown;
+        ctx.strokeRect(d.x, d.y, d.w, d.h);
+        ctx.font = "12px sans-serif";
+        ctx.fillStyle = ctx.strokeStyle;
+        ctx.fillText(b.text, d.x + 2, Math.max(12, d.y - 4));
+      }
+      if (typeof e.item.seq === "number") seq = Math.max(seq ?? 0, e.item.seq);
+      const id = `${e.key}@${e.captureMs}`;
+      seen.add(id);
+      if (!this.drawn.has(id)) rendered("box", e.key, e.captureMs);
+    }
+    this.drawn = seen;
+    this.frameSeq = seq;
+    if (this.drag) {
+      const { a, b } = this.drag;
+      ctx.setLineDash([6, 4]);
+      ctx.lineWidth = 2;
+      ctx.strokeStyle = "#ffffff";
+      ctx.strokeRect(Math.min(a.x, b.x), Math.min(a.y, b.y), Math.abs(b.x - a.x), Math.abs(b.y - a.y));
+      ctx.setLineDash([]);
+    }
+  }
+
+  /** What the tests and the status bar read. */
+  stats() {
+    return {
+      camera: this.current ? this.current.key : null,
+      frames: this.frames,
+      videoWidth: this.video.videoWidth,
+      videoHeight: this.video.videoHeight,
+      syncSource: this.syncSource,
+      boxes: this.timeline.size,
+    };
+  }
+}
