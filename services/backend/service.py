@@ -11,14 +11,13 @@ from services.backend.api.users.service import ensure_admin
 from services.backend.app import create_app
 from services.backend.batching import Batcher
 from services.backend.config import BackendSettings
-from services.backend.deferred_bus import DeferredAckBus
 from services.backend.http.context import BackendContext
 from services.backend.ingest import SUBSCRIBED, Ingest
 from services.backend.live.hub import StreamHub
 from services.backend.metrics import Metrics
 from services.backend.store.database import Store
 from services.backend.sweeper import Periodic, apply_retention, expire_commands
-from shared.bus import BusSettings
+from shared.bus import Bus, BusSettings
 
 logger = logging.getLogger(__name__)
 
@@ -41,7 +40,7 @@ class Backend:
         bus_config = (bus_settings or BusSettings()).model_copy(
             update={"receive_maximum": settings.ingest_receive_maximum}
         )
-        self.bus = DeferredAckBus(bus_config, service=SERVICE, instance=settings.instance)
+        self.bus = Bus(bus_config, service=SERVICE, instance=settings.instance)
         self.bus.on_reject = lambda kind, _reason: self.metrics.rejected.labels(kind=kind, reason="invalid").inc()
         self.ingest = Ingest(
             self.store.db, self.metrics, history_interval_s=settings.history_interval_s,

@@ -38,6 +38,9 @@ from shared.contracts.usv import LidarScanHeader, encode_scan
 logger = logging.getLogger(__name__)
 
 Handler = Callable[[Delivery], None]
+Ack = Callable[[], None]
+Sink = Callable[[Delivery, Ack], None]
+RejectListener = Callable[[str, str], None]
 _LOSSY_KINDS = (TopicKind.FRAMES, TopicKind.LIDAR_SCANS)
 _CLIENT_ID = re.compile(r"[^A-Za-z0-9_-]")
 
@@ -46,9 +49,10 @@ _CLIENT_ID = re.compile(r"[^A-Za-z0-9_-]")
 class _Subscription:
     topic_filter: str
     subscribe_to: str
-    handler: Handler
+    handler: Callable[..., None]
     qos: int
     lane: Lane
+    deferred: bool = False
 
 
 class Bus:
@@ -97,6 +101,8 @@ class Bus:
         self._stopping = threading.Event()
         self._started = False
         self.last_error: str | None = None
+        self.on_reject: RejectListener | None = None
+        """Called with (topic kind, reason) for every refused message, e.g. to feed metrics."""
         self._reliable = Lane("reliable", self._work)
         self._client = self._make_client(client_id or _CLIENT_ID.sub("_", f"{service}-{instance}"))
 
@@ -221,11 +227,24 @@ class Bus:
         subscription). Binary streams (frames, scans) are subscribed with QoS 0 and may be dropped
         when the handler falls behind; everything else with QoS 1, never dropped.
         """
+        self._add_subscription(topic_filter, handler, share_group, deferred=False)
+
+    def subscribe_deferred(self, topic_filter: str, sink: Sink, *, share_group: str | None = None) -> None:
+        """Hand each validated message to ``sink(delivery, ack)``; the broker gets its ack when ``ack()`` is called.
+
+        For consumers that finish later on another thread (a batch writer): a message is acknowledged
+        only once stored, and redelivered by the broker if the process dies first.
+        """
+        self._add_subscription(topic_filter, sink, share_group, deferred=True)
+
+    def _add_subscription(
+        self, topic_filter: str, handler: Callable[..., None], share_group: str | None, *, deferred: bool
+    ) -> None:
         topics.validate_filter(topic_filter)
         lossy = _is_lossy(topic_filter)
         lane = Lane(f"lossy-{len(self._subs)}", self._work, self.settings.frame_buffer) if lossy else self._reliable
         target = topics.shared(share_group, topic_filter) if share_group else topic_filter
-        sub = _Subscription(topic_filter, target, handler, 0 if lossy else 1, lane)
+        sub = _Subscription(topic_filter, target, handler, 0 if lossy else 1, lane, deferred)
         with self._lock:
             self._subs.append(sub)
             self._match_cache.clear()
@@ -276,7 +295,7 @@ class Bus:
                     retained=bool(msg.retain),
                     generation=self._generation,
                     received_at=time.time(),
-                    handlers=tuple(s.handler for s in subs),
+                    handlers=tuple((s.handler, s.deferred) for s in subs),
                 )
             )
 
@@ -303,11 +322,37 @@ class Bus:
         except RejectedMessage as exc:
             self._reject(item, str(exc))
             return
-        for handler in item.handlers:
-            if not self._run_handler(handler, delivery, item):
+        ack = self._countdown(item, 1 + sum(deferred for _, deferred in item.handlers))
+        for handler, deferred in item.handlers:
+            if deferred:
+                self._hand_over(handler, delivery, item, ack)
+            elif not self._run_handler(handler, delivery, item):
                 return  # stopping while retrying: leave it unacknowledged for redelivery
-        self._count("handled")
-        self._ack(item.mid, item.qos, item.generation)
+        ack()  # the immediate handlers' share
+
+    def _hand_over(self, sink: Callable[..., None], delivery: Delivery, item: Inbound, ack: Ack) -> None:
+        try:
+            sink(delivery, ack)
+        except Exception as exc:
+            self._count("handler_errors")
+            logger.exception("%s: sink failed on %s", self.service, item.topic)
+            self._dead_letter(item, f"handler error: {type(exc).__name__}: {exc}")
+            ack()
+
+    def _countdown(self, item: Inbound, parts: int) -> Ack:
+        """An ack that reaches the broker once all ``parts`` of the message's handling called it."""
+        left = [parts]
+        lock = threading.Lock()
+
+        def ack() -> None:
+            with lock:
+                left[0] -= 1
+                done = left[0] == 0
+            if done:
+                self._count("handled")
+                self._ack(item.mid, item.qos, item.generation)
+
+        return ack
 
     def _run_handler(self, handler: Handler, delivery: Delivery, item: Inbound) -> bool:
         delay = 0.05
@@ -329,6 +374,8 @@ class Bus:
 
     def _reject(self, item: Inbound, reason: str) -> None:
         self._count("rejected")
+        if self.on_reject is not None:
+            self.on_reject(_kind_name(item.topic), reason)
         logger.warning("%s: rejected message on %s: %s", self.service, item.topic, reason)
         self._dead_letter(item, reason)
         self._answer_refused_command(item, reason)
@@ -386,6 +433,14 @@ class Bus:
         out["dropped"] = sum(s.lane.dropped for s in subs if s.lane is not self._reliable)
         out["queued"] = len(self._reliable) + sum(len(s.lane) for s in subs if s.lane is not self._reliable)
         return out
+
+
+def _kind_name(topic: str) -> str:
+    """The topic kind's name, or ``unknown`` for a topic outside the tree."""
+    try:
+        return topics.parse(topic).kind.value
+    except topics.TopicError:
+        return "unknown"
 
 
 def _no_delay(_client: mqtt.Client, _userdata: Any, sock: Any) -> None:

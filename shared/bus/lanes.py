@@ -22,7 +22,8 @@ class Inbound:
     retained: bool
     generation: int
     received_at: float
-    handlers: tuple[Callable[..., None], ...]
+    handlers: tuple[tuple[Callable[..., None], bool], ...]
+    """Each handler, and whether it acknowledges later itself (deferred)."""
 
 
 class Lane:

@@ -350,3 +350,18 @@ def test_an_invalid_command_is_answered_with_a_rejected_ack(
     assert isinstance(ack, CommandAck)
     assert (ack.command_id, ack.status, ack.handled_by) == ("cmd-42", AckStatus.REJECTED, "tracking")
     assert "x2 > x1" in (ack.reason or "") and len(handled) == 0
+
+
+def test_a_deferred_sink_acknowledges_only_when_it_says_so(make_bus: BusFactory) -> None:
+    held: list[tuple[Delivery, Callable[[], None]]] = []
+    sub = make_bus("deferred", service="store")
+    sub.subscribe_deferred(topics.Filters.TELEMETRY, lambda d, ack: held.append((d, ack)))
+    time.sleep(0.2)
+    pub = make_bus("pub13", persistent=False)
+    for n in range(3):
+        pub.publish(topics.telemetry("uav1"), telemetry(n=n))
+    assert wait_until(lambda: len(held) == 3)
+    assert sub.stats()["handled"] == 0
+    for _delivery, ack in held:
+        ack()
+    assert wait_until(lambda: sub.stats()["handled"] == 3)
