@@ -309,6 +309,18 @@ def test_assets_telemetry_tracks_and_obstacles(env: Env) -> None:
     assert sorted(f["properties"]["obstacle_id"] for f in confident["features"]) == ["b1", "b2"]
 
 
+def test_a_last_will_older_than_the_online_status_still_takes_the_asset_offline(env: Env) -> None:
+    connected_at = datetime.now(UTC) - timedelta(seconds=5)  # the will was built when the connection opened
+    online = EXAMPLES[TopicKind.ASSET_STATUS].model_copy(
+        update={"id": new_id(), "asset": "cam9", "timestamp": datetime.now(UTC)}
+    )
+    will = online.model_copy(update={"id": new_id(), "state": Availability.OFFLINE, "timestamp": connected_at})
+    env.publish(online)
+    assert wait_until(lambda: env.get("/api/v1/assets/cam9").json.get("state") == "online")
+    env.publish(will)
+    assert wait_until(lambda: env.get("/api/v1/assets/cam9").json.get("state") == "offline")
+
+
 def test_command_is_sent_audited_acknowledged_or_timed_out(env: Env) -> None:
     sent = env.post("/api/v1/commands/zoom", {"asset": "uav1", "camera": "rgb", "zoom": 4})
     assert sent.status_code == 202 and sent.json["status"] == "pending" and sent.json["issued_by"] == "officer1"

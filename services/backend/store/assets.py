@@ -13,7 +13,7 @@ from services.backend.store.downsample import Downsampler
 from services.backend.store.keys import bucket, sort_key
 from services.backend.store.query import Window, page
 from services.backend.store.writes import Writes
-from shared.contracts.assets import AssetStatus, ServiceAvailability
+from shared.contracts.assets import AssetStatus, Availability, ServiceAvailability
 from shared.contracts.telemetry import Telemetry
 
 ASSETS = "assets"
@@ -32,12 +32,22 @@ def _latest(name: str, key_field: str, key: str, fields: dict[str, Any], now: da
     ]
 
 
+def presence_time(stamped: datetime, state: Availability, now: datetime) -> datetime:
+    """When a presence message took effect, for ordering.
+
+    An offline last will is built when its connection opens, so its own timestamp is older than every
+    online status sent over that connection; it takes effect when the broker delivers it.
+    """
+    return max(stamped, now) if state is Availability.OFFLINE else stamped
+
+
 def status_writes(message: AssetStatus, now: datetime) -> Writes:
     """A status is logged on the ``assets`` channel and becomes the asset's state when it is the newest."""
     status = message.model_dump(mode="python", exclude={"id", "schema_version", "asset"})
     status["status_time"] = status.pop("timestamp")
     status["status_id"] = message.id
-    ops = _latest(message.asset, "status_key", sort_key(message.timestamp, message.id), status, now)
+    effective = presence_time(message.timestamp, message.state, now)
+    ops = _latest(message.asset, "status_key", sort_key(effective, message.id), status, now)
     doc = message_doc(message, key=message.timestamp, seq=None, stored_at=now)
     return Writes(streamed=[(ASSET_STATUS, doc)], updates=[(ASSETS, op) for op in ops])
 
@@ -60,7 +70,7 @@ def service_writes(message: ServiceAvailability, now: datetime) -> Writes:
     """The newest availability of a service instance."""
     name = f"{message.service}/{message.instance}"
     fields = message.model_dump(mode="python", exclude={"schema_version"})
-    key = sort_key(message.timestamp, message.id)
+    key = sort_key(presence_time(message.timestamp, message.state, now), message.id)
     return Writes(
         updates=[
             (SERVICES, UpdateOne({"_id": name}, {"$setOnInsert": {"key": ""}}, upsert=True)),
