@@ -28,6 +28,14 @@ def _export(args: argparse.Namespace) -> int:
     return 0
 
 
+def _prepare(args: argparse.Namespace) -> int:
+    from services.sim.world.export import write_localization_inputs
+
+    for what, path in write_localization_inputs(args.out, args.seed).items():
+        print(f"{what}: {path}")
+    return 0
+
+
 def main(argv: list[str] | None = None) -> int:
     """Dispatch to the world asset, the harbour asset or an export."""
     args_in = sys.argv[1:] if argv is None else argv
@@ -42,6 +50,9 @@ def main(argv: list[str] | None = None) -> int:
     export.add_argument("--camera", action="append", default=None, help="camera preset (repeatable)")
     export.add_argument("--variant", action="append", default=None, help="day or night (repeatable)")
     export.add_argument("--harbour", action="store_true", help="export harbour LiDAR scans instead")
+    prepare = sub.add_parser("prepare", help="write the world's ground and camera calibrations for localization")
+    prepare.add_argument("--out", required=True, help="output folder")
+    prepare.add_argument("--seed", type=int, default=7, help="world seed")
     if args_in[:1] == ["world"]:
         from services.sim.world.asset import main as world_main
 
@@ -53,6 +64,8 @@ def main(argv: list[str] | None = None) -> int:
         harbour_main()
         return 0
     args = parser.parse_args(args_in)
+    if args.what == "prepare":
+        return _prepare(args)
     args.camera = args.camera or ["uav1/rgb", "mast1/thermal"]
     args.variant = args.variant or ["day", "night"]
     return _export(args)

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 import sys
 from pathlib import Path
 from typing import Any, Literal
@@ -29,6 +30,9 @@ class ChildConfig(BaseModel):
     env: dict[str, str] = Field(default_factory=dict, title="Extra environment variables")
     enabled: bool = Field(default=True, title="Start this child")
     restart: bool = Field(default=True, title="Restart it when it exits")
+    oneshot: bool = Field(
+        default=False, title="Run it to completion before the next children start (a failure stops the stack)"
+    )
     availability: str | None = Field(
         default=None, title="Service name whose retained availability must say online (default: name)"
     )
@@ -40,15 +44,38 @@ class ChildConfig(BaseModel):
         return self
 
 
+RUN_DIR = "{run_dir}"
+"""Replaced in child commands and environment values by the stack's run folder."""
+
+_SIM_FILES = f"{RUN_DIR}/sim"
+_DEMO_ENV = {
+    "ingest": {"INUS_INGEST_ASSETS_FILE": "services/ingest/assets.demo.yaml"},
+    "localization": {
+        "INUS_LOCALIZATION_GROUND": json.dumps({"kind": "grid", "path": f"{_SIM_FILES}/dem.npz"}),
+        "INUS_LOCALIZATION_CAMERAS": json.dumps(
+            {
+                key: {"calibration_file": f"{_SIM_FILES}/{key.replace('/', '-')}.json"}
+                for key in ("uav1/rgb", "mast1/thermal")
+            }
+        ),
+    },
+}
+
+
 def default_children() -> list[ChildConfig]:
-    """Every service, then the simulated assets of the demo."""
-    demo_env = {"ingest": {"INUS_INGEST_ASSETS_FILE": "services/ingest/assets.demo.yaml"}}
-    services = [ChildConfig(name=name, env=demo_env.get(name, {})) for name in DEFAULT_SERVICES]
+    """The simulated world's ground and calibrations, every service, then the simulated assets of the demo."""
+    prepare = ChildConfig(
+        name="sim-prepare",
+        command=[sys.executable, "-m", "services.sim", "prepare", "--out", _SIM_FILES],
+        oneshot=True,
+        restart=False,
+    )
+    services = [ChildConfig(name=name, env=_DEMO_ENV.get(name, {})) for name in DEFAULT_SERVICES]
     video = {"INUS_SIM_WORLD_WHEP_BASE_URL": "http://127.0.0.1:8889"}  # ingest's default WHEP server
     assets = [
         ChildConfig(name=name, command=[sys.executable, *argv], env=video) for name, argv in SIMULATED_ASSETS.items()
     ]
-    return services + assets
+    return [prepare, *services, *assets]
 
 
 class StackSettings(BaseSettings):

@@ -8,6 +8,7 @@ import logging
 import os
 import shutil
 import signal
+import subprocess
 import sys
 import tempfile
 from collections.abc import Callable
@@ -15,7 +16,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from services.stack import servers
-from services.stack.config import ChildConfig, StackSettings
+from services.stack.config import RUN_DIR, ChildConfig, StackSettings
 from services.stack.health import AvailabilityWatcher, HealthMonitor
 from services.stack.logs import PrefixedPrinter
 from services.stack.supervisor import SERVER_TIER, Backoff, Child, ChildFailed, ChildSpec, Supervisor
@@ -50,6 +51,7 @@ class Stack:
 
     def __init__(self, settings: StackSettings, printer: PrefixedPrinter) -> None:
         self.settings = settings
+        self._printer = printer
         self.supervisor = Supervisor(
             printer,
             backoff=Backoff(settings.backoff_initial_s, settings.backoff_max_s),
@@ -143,9 +145,9 @@ class Stack:
         )
         return f"mongodb://{servers.LOOPBACK}:{port}"
 
-    def _child_spec(self, config: ChildConfig, endpoints: Endpoints) -> ChildSpec | None:
+    def _child_spec(self, config: ChildConfig, endpoints: Endpoints, run_dir: Path) -> ChildSpec | None:
         if config.command is not None:
-            argv = list(config.command)
+            argv = [arg.replace(RUN_DIR, str(run_dir)) for arg in config.command]
         else:
             module = config.module or f"services.{config.name}"
             reason = missing_main(module)
@@ -161,10 +163,21 @@ class Stack:
             "MONGO_URI": endpoints.mongo_uri,
             "PYTHONUNBUFFERED": "1",
             "PYTHONPATH": pythonpath,
-            **config.env,
+            **{key: value.replace(RUN_DIR, str(run_dir)) for key, value in config.env.items()},
         }
         availability = config.availability or (config.name if config.command is None else None)
         return ChildSpec(config.name, argv, env, REPO_ROOT, restart=config.restart, availability=availability)
+
+    def _run_to_completion(self, spec: ChildSpec, timeout_s: float = 300.0) -> None:
+        """Run a one-shot child (output prefixed like the others); raise when it fails."""
+        logger.info("running %s to completion", spec.name)
+        done = subprocess.run(
+            spec.argv, env=spec.env, cwd=spec.cwd, capture_output=True, text=True, timeout=timeout_s, check=False
+        )
+        for line in (done.stdout + done.stderr).splitlines():
+            self._printer.emit(spec.name, line)
+        if done.returncode != 0:
+            raise RuntimeError(f"{spec.name} failed with exit code {done.returncode}")
 
     def start(self) -> Endpoints:
         """Start the broker and database (unless given), the health watcher, then every enabled child."""
@@ -183,8 +196,12 @@ class Stack:
             for config in self.settings.children:
                 if not config.enabled:
                     continue
-                spec = self._child_spec(config, endpoints)
-                if spec is not None:
+                spec = self._child_spec(config, endpoints, run_dir)
+                if spec is None:
+                    continue
+                if config.oneshot:
+                    self._run_to_completion(spec)
+                else:
                     self.supervisor.start(spec)
         except BaseException:
             self.stop()

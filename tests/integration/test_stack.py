@@ -279,3 +279,31 @@ def test_probe_reads_the_retained_availability(mqtt_broker: SecuredBroker, monke
     finally:
         publisher.publish(topic, b"", retain=True)
         publisher.close()
+
+
+def test_a_oneshot_child_runs_to_completion_before_the_others(tmp_path: Path, run_stack: list[StackRun]) -> None:
+    write = "import pathlib, sys; pathlib.Path(sys.argv[1]).write_text('ready'); print('prepared')"
+    read = "import os, time; print('sees', open(os.environ['INPUT']).read(), flush=True); time.sleep(600)"
+    children: list[dict[str, object]] = [
+        {"name": "prep", "command": [sys.executable, "-c", write, "{run_dir}/input.txt"], "oneshot": True},
+        {"name": "reader", "command": [sys.executable, "-c", read], "env": {"INPUT": "{run_dir}/input.txt"}},
+    ]
+    stack = StackRun(_config(tmp_path, children), _env())
+    run_stack.append(stack)
+    stack.expect(r"\[prep\] prepared")
+    stack.expect(r"\[reader\] sees ready")
+    assert (tmp_path / "run" / "input.txt").read_text() == "ready"
+    assert stack.stop(signal.SIGTERM, 15) == 0
+
+
+def test_a_failing_oneshot_child_stops_the_stack(tmp_path: Path, run_stack: list[StackRun]) -> None:
+    children: list[dict[str, object]] = [
+        {"name": "prep", "command": [sys.executable, "-c", "raise SystemExit(3)"], "oneshot": True},
+        {"name": "never", "command": [sys.executable, "-c", "print('started')"]},
+    ]
+    stack = StackRun(_config(tmp_path, children), _env())
+    run_stack.append(stack)
+    assert stack.process.wait(timeout=30) != 0
+    stack.drain()
+    assert any("prep failed with exit code 3" in line for line in stack.lines)
+    assert not any("[never] started" in line for line in stack.lines)

@@ -32,7 +32,7 @@ from services.sim.world.formats import (
     yolo_data_yaml,
     yolo_lines,
 )
-from services.sim.world.presets import resolve
+from services.sim.world.presets import PRESETS, build_rig, resolve
 from services.sim.world.render import RenderOptions
 from services.sim.world.scene import World, get_world
 from services.sim.world.simcam import Frame, SimulatedCamera
@@ -319,3 +319,24 @@ def _meta(world: World, summary: ExportSummary) -> dict[str, object]:
         },
         "sequences": [s.__dict__ for s in summary.sequences],
     }
+
+
+def write_localization_inputs(out_dir: str | Path, seed: int = 7, cameras: tuple[str, ...] = ()) -> dict[str, Path]:
+    """Write what localization needs to know about the world: its ground and each camera's calibration.
+
+    Returns ``{"ground": path, "<asset>/<camera>": calibration path, ...}``; the files are
+    ``dem.npz`` (or ``ground.json``) and ``<asset>-<camera>.json`` at zoom 1.
+    """
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    world = get_world(WorldConfig(seed=seed))
+    _write_ground(world, out)
+    written: dict[str, Path] = {"ground": out / ("dem.npz" if isinstance(world.ground, HeightGrid) else "ground.json")}
+    for key in cameras or tuple(PRESETS):
+        cam = resolve(key)
+        rig = build_rig(world, cam, seed)
+        calib = CalibrationFile.from_intrinsics(rig.view_at(0.0).intrinsics, camera=key)
+        path = out / f"{key.replace('/', '-')}.json"
+        save_calibration(path, calib)
+        written[key] = path
+    return written

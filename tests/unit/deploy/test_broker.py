@@ -180,6 +180,8 @@ def _example(kind: TopicKind, asset: str = "uav1") -> str:
         TopicKind.COMMAND_ACK: topics.command_ack(asset, "cam0"),
         TopicKind.LIDAR_SCANS: topics.lidar_scans(asset, "lidar0"),
         TopicKind.OBSTACLES: topics.obstacles("harbour"),
+        TopicKind.OBJECT_EVENTS: topics.object_events(asset, "cam0"),
+        TopicKind.ALERTS: topics.alerts("detection"),
         TopicKind.DEAD_LETTER: topics.dead_letter("detection"),
     }[kind]
 
@@ -221,7 +223,13 @@ WRITES = {
         TopicKind.SERVICE_AVAILABILITY,
         TopicKind.DEAD_LETTER,
     },
-    Role.BACKEND: {TopicKind.COMMAND, TopicKind.SERVICE_AVAILABILITY, TopicKind.DEAD_LETTER},
+    Role.BACKEND: {
+        TopicKind.COMMAND,
+        TopicKind.SERVICE_AVAILABILITY,
+        TopicKind.DEAD_LETTER,
+        TopicKind.OBJECT_EVENTS,
+        TopicKind.ALERTS,
+    },
     Role.READONLY: set(),
 }
 READS = {
@@ -249,7 +257,7 @@ def test_acl_matrix_per_role(role: Role) -> None:
     rules = RULES[role](user)
     for kind in TopicKind:
         topic = _example(kind, asset="uav1")
-        if kind in (TopicKind.SERVICE_AVAILABILITY, TopicKind.DEAD_LETTER) and role is Role.BACKEND:
+        if kind in (TopicKind.SERVICE_AVAILABILITY, TopicKind.DEAD_LETTER, TopicKind.ALERTS) and role is Role.BACKEND:
             topic = topic.replace("detection", "backend")
         assert _allowed(rules, topic, Access.WRITE) == (kind in WRITES[role]), (role, kind, "write")
         assert _allowed(rules, topic, Access.READ) == (kind in READS[role]), (role, kind, "read")

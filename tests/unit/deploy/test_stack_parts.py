@@ -22,9 +22,10 @@ from shared.contracts.assets import Availability, ServiceAvailability
 
 def test_default_children_are_every_service_and_the_simulated_assets() -> None:
     settings = StackSettings(mqtt_url=None, mongo_uri=None)
-    assert [c.name for c in settings.children] == [*DEFAULT_SERVICES, *SIMULATED_ASSETS]
+    assert [c.name for c in settings.children] == ["sim-prepare", *DEFAULT_SERVICES, *SIMULATED_ASSETS]
     assert {"ingest", "detection", "tracking", "localization", "usv_fusion", "backend"} == set(DEFAULT_SERVICES)
-    for child in settings.children[len(DEFAULT_SERVICES) :]:
+    assert settings.children[0].oneshot and not settings.children[1].oneshot
+    for child in [settings.children[0], *settings.children[1 + len(DEFAULT_SERVICES) :]]:
         assert child.command is not None and child.command[1:3] == ["-m", "services.sim"]
 
 
