@@ -30,7 +30,18 @@ SEQUENCE = synthetic.single_target(n_frames=25)
 
 @pytest.mark.parametrize("kind", BUILTIN_KINDS, ids=[k.value for k in BUILTIN_KINDS])
 def test_builtin_tracker_follows_a_moving_textured_rectangle(kind: TrackerKind) -> None:
-    cv2.setRNGSeed(0)  # MIL and Boosting sample at random: same result whatever ran before
+    # MIL and Boosting sample at random, per OpenCV worker thread: one thread and a fixed seed make the
+    # run the same whatever ran before.
+    threads = cv2.getNumThreads()
+    cv2.setNumThreads(1)
+    cv2.setRNGSeed(0)
+    try:
+        _follow(kind)
+    finally:
+        cv2.setNumThreads(threads)
+
+
+def _follow(kind: TrackerKind) -> None:
     truth = SEQUENCE.boxes[1]
     tracker = create_tracker(kind)
     assert truth[0] is not None

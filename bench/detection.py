@@ -1,0 +1,165 @@
+"""Detection benchmark: frames/s of the detection service against a bare onnxruntime loop, same model and frames.
+
+- ``bare_fps``: ``session.run`` alone on pre-letterboxed input tensors, one frame per call;
+- ``detector_fps``: the detector's ``detect`` (letterbox, inference, decoding, NMS) on decoded frames;
+- ``service_fps``: frames published as JPEG over a local Mosquitto, detected by the service in this process,
+  and detections received back; the publisher paces itself at 1.25 x the bare rate (a camera sends at its
+  own rate; flooding would only measure dropping).
+
+Run: .venv/bin/python -m bench.detection [--model models/thermal_detector.onnx] [--seconds 10]
+(prints one JSON object on its last line)
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import logging
+import threading
+import time
+from collections.abc import Sequence
+from datetime import UTC, datetime
+from pathlib import Path
+
+import cv2
+import numpy as np
+
+from bench.servers import local_mosquitto
+from services.detection.config import CameraDetection, DetectionSettings
+from services.detection.preprocess import letterbox, to_tensor
+from services.detection.registry import MODELS_DIR
+from services.detection.service import DetectionService, subscribe
+from services.detection.yolo import YoloConfig, YoloDetector
+from shared.bus import Bus, BusSettings, Delivery
+from shared.contracts import topics
+from shared.contracts.frames import FrameHeader, FrameRef
+
+logger = logging.getLogger(__name__)
+
+WIDTH, HEIGHT = 640, 512
+
+
+def synthetic_frames(count: int, seed: int = 0) -> list[np.ndarray]:
+    """Grey 640x512 thermal-like frames: a smooth background with warm blobs of person and car size."""
+    rng = np.random.default_rng(seed)
+    frames = []
+    for _ in range(count):
+        base = cv2.GaussianBlur(rng.integers(60, 140, (HEIGHT // 8, WIDTH // 8), dtype=np.uint8), (5, 5), 0)
+        image = cv2.resize(base, (WIDTH, HEIGHT), interpolation=cv2.INTER_CUBIC)
+        for _ in range(int(rng.integers(5, 15))):
+            x, y = int(rng.integers(0, WIDTH - 50)), int(rng.integers(0, HEIGHT - 50))
+            w, h = (int(rng.integers(6, 14)), int(rng.integers(10, 22))) if rng.random() < 0.6 else (40, 40)
+            cv2.ellipse(image, (x + w // 2, y + h // 2), (w // 2, h // 2), 0, 0, 360, int(rng.integers(180, 250)), -1)
+        frames.append(image)
+    return frames
+
+
+def bare_fps(detector: YoloDetector, frames: Sequence[np.ndarray], seconds: float) -> float:
+    """Frames/s of ``session.run`` alone on the frames' input tensors (prepared beforehand), batch 1."""
+    tensors = [
+        to_tensor(
+            letterbox(f, detector.input_size, detector.preprocess)[0], detector.model.channels, detector.preprocess
+        )[None]
+        for f in frames
+    ]
+    session, name = detector.model.session, detector.model.input_name
+    session.run(None, {name: tensors[0]})
+    done, started = 0, time.perf_counter()
+    while time.perf_counter() - started < seconds:
+        session.run(None, {name: tensors[done % len(tensors)]})
+        done += 1
+    return done / (time.perf_counter() - started)
+
+
+def detector_fps(detector: YoloDetector, frames: Sequence[np.ndarray], seconds: float) -> float:
+    """Frames/s of ``detector.detect`` (pre-processing, inference, decoding, NMS)."""
+    detector.detect(frames[0])
+    done, started = 0, time.perf_counter()
+    while time.perf_counter() - started < seconds:
+        detector.detect(frames[done % len(frames)])
+        done += 1
+    return done / (time.perf_counter() - started)
+
+
+def service_fps(model: Path, frames: Sequence[np.ndarray], seconds: float, rate: float, threads: int | None) -> float:
+    """Detections messages/s coming back from the service while frames are published at ``rate`` frames/s."""
+    jpegs = [cv2.imencode(".jpg", f, [cv2.IMWRITE_JPEG_QUALITY, 90])[1].tobytes() for f in frames]
+    received: list[float] = []
+    lock = threading.Lock()
+
+    def on_detections(_delivery: Delivery) -> None:
+        with lock:
+            received.append(time.perf_counter())
+
+    with local_mosquitto() as port:
+        bus_settings = BusSettings(url=f"mqtt://127.0.0.1:{port}")
+        settings = DetectionSettings(default=CameraDetection(detector=str(model)), threads=threads)
+        stop = threading.Event()
+        with (
+            Bus(bus_settings, service="detection", instance="bench", persistent=False) as service_bus,
+            Bus(bus_settings, service="benchcam", instance="0", persistent=False) as camera_bus,
+        ):
+            service = DetectionService(settings, service_bus.publish)
+            subscribe(service, service_bus)
+            camera_bus.subscribe(topics.Filters.DETECTIONS, on_detections)
+            if not (service_bus.wait_connected() and camera_bus.wait_connected()):
+                raise RuntimeError("benchmark buses did not connect")
+            worker = threading.Thread(target=service.run, args=(stop,), daemon=True)
+            worker.start()
+            time.sleep(0.5)
+            warmup = 1.0
+            started = time.perf_counter()
+            seq = 0
+            while time.perf_counter() - started < seconds + warmup:
+                ref = FrameRef(
+                    asset="bench",
+                    camera="ir",
+                    seq=seq,
+                    capture_time=datetime.now(UTC),
+                    width=WIDTH,
+                    height=HEIGHT,
+                    channels=1,
+                )
+                camera_bus.publish_frame(FrameHeader(frame=ref), jpegs[seq % len(jpegs)])
+                seq += 1
+                pause = started + seq / rate - time.perf_counter()
+                if pause > 0:
+                    time.sleep(pause)
+            time.sleep(0.5)
+            stop.set()
+            worker.join(5)
+            logger.info("service counters: %s", service.stats())
+    with lock:
+        window = [t for t in received if started + warmup <= t <= started + warmup + seconds]
+    return len(window) / seconds
+
+
+def main(argv: list[str] | None = None) -> None:
+    """Measure bare, detector and service rates on the same model and frames; print one JSON object."""
+    logging.basicConfig(level=logging.WARNING)
+    parser = argparse.ArgumentParser(description="detection service vs bare onnxruntime frames/s")
+    parser.add_argument("--model", type=Path, default=MODELS_DIR / "thermal_detector.onnx")
+    parser.add_argument("--seconds", type=float, default=10.0)
+    parser.add_argument("--frames", type=int, default=32)
+    parser.add_argument("--threads", type=int, help="onnxruntime threads (default: all cores)")
+    args = parser.parse_args(argv)
+    frames = synthetic_frames(args.frames)
+    detector = YoloDetector(YoloConfig(model=args.model, threads=args.threads))
+    bare = bare_fps(detector, frames, args.seconds)
+    pipeline = detector_fps(detector, frames, args.seconds)
+    served = service_fps(args.model, frames, args.seconds, 1.25 * bare, args.threads)
+    result = {
+        "model": args.model.name,
+        "input": list(detector.input_size),
+        "threads": args.threads,
+        "bare_fps": round(bare, 2),
+        "detector_fps": round(pipeline, 2),
+        "service_fps": round(served, 2),
+        "ratio": round(served / bare, 3),
+        "detector_ratio": round(pipeline / bare, 3),
+    }
+    print(json.dumps(result))
+
+
+if __name__ == "__main__":
+    main()

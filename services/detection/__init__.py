@@ -1,0 +1,1 @@
+"""Detection domain: detectors (ONNX YOLO, ONNX RetinaNet, OBIA thermal rule), dataset readers, evaluation."""

@@ -1,0 +1,1 @@
+"""Training of the platform's detectors (PyTorch; a training-only dependency)."""
