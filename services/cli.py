@@ -33,6 +33,30 @@ def _telemetry(args: argparse.Namespace) -> int:
     return telemetry_main(args.rest)
 
 
+def _eval(args: argparse.Namespace) -> int:
+    func: Command = args.eval_func
+    return func(args)
+
+
+def _add_eval(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
+    """``inus eval detection|tracking|mot``: the measurements the issues name."""
+    from services.detection import eval_cli as detection_eval
+    from services.tracking import eval_cli as tracking_eval
+
+    evaluate = sub.add_parser("eval", help="evaluate detectors, trackers or the USV fusion")
+    kinds = evaluate.add_subparsers(dest="what", required=True)
+    detection = kinds.add_parser("detection", help="CM, CR, Q and mAP@0.5 on a labelled image set")
+    detection_eval.add_arguments(detection)
+    detection.set_defaults(eval_func=detection_eval.run)
+    tracking = kinds.add_parser("tracking", help="success AUC, precision@20px, fps on OTB/UAV123 sequences")
+    tracking_eval.add_tracking_arguments(tracking)
+    tracking.set_defaults(eval_func=tracking_eval.run_tracking)
+    mot = kinds.add_parser("mot", help="MOTA, IDF1 and HOTA on MOT-style sequences")
+    tracking_eval.add_mot_arguments(mot)
+    mot.set_defaults(eval_func=tracking_eval.run_mot)
+    evaluate.set_defaults(func=_eval)
+
+
 def _schemas(args: argparse.Namespace) -> int:
     from shared.contracts import docgen
 
@@ -93,6 +117,8 @@ def build_parser() -> argparse.ArgumentParser:
     )
     telemetry.add_argument("rest", nargs=argparse.REMAINDER, help="FILE [options]; see inus telemetry -- --help")
     telemetry.set_defaults(func=_telemetry)
+
+    _add_eval(sub)
 
     schemas = sub.add_parser("schemas", help="write docs/schemas/*.json and docs/topics.md")
     schemas.add_argument("--docs", default="docs", help="docs folder")

@@ -34,3 +34,21 @@ def test_calibrate_with_no_boards_fails_clearly(tmp_path: Path, capsys: pytest.C
 def test_bad_board_sizes_are_refused(board: str) -> None:
     with pytest.raises(SystemExit):
         cli.build_parser().parse_args(["calibrate", "--images", ".", "--board", board])
+
+
+def test_eval_tracking_prints_the_json_the_issue_names(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    from services.tracking import synthetic
+    from services.tracking.sequences import write_otb
+
+    sequence = synthetic.single_target(n_frames=15)
+    folder = write_otb(tmp_path / "seq", sequence.frames, sequence.boxes[1])
+    code = cli.main(["eval", "tracking", "--sequence", str(folder), "--tracker", "KCF", "--json", "--no-progress"])
+    assert code == 0
+    row = json.loads(capsys.readouterr().out)["trackers"]["KCF"]
+    assert set(row) == {"success_auc", "precision_20px", "fps"}
+    assert row["success_auc"] > 0.5 and row["precision_20px"] > 0.8
+
+
+def test_eval_detection_rejects_an_unknown_format() -> None:
+    with pytest.raises(SystemExit):
+        cli.build_parser().parse_args(["eval", "detection", "--images", ".", "--labels", ".", "--format", "kitti"])
