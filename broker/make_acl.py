@@ -96,7 +96,7 @@ def service_rules(service: str) -> list[Rule]:
         Filters.LOCALIZED,
     ]
     rules = [Rule(Access.READWRITE, t) for t in readwrite]
-    rules += [Rule(Access.READ, t) for t in (Filters.COMMANDS, Filters.SERVICE_AVAILABILITY)]
+    rules += [Rule(Access.READ, t) for t in (Filters.COMMANDS, Filters.SERVICE_AVAILABILITY, Filters.OBJECT_EVENTS)]
     rules += [Rule(Access.WRITE, t) for t in (Filters.OBSTACLES, Filters.COMMAND_ACKS)]
     return rules + _own(service)
 
@@ -105,6 +105,7 @@ def backend_rules(backend: str) -> list[Rule]:
     """The back end reads the whole tree (it is the system of record) and sends operator commands."""
     rules = [Rule(Access.READ, Filters.ALL)]
     rules += [Rule(Access.WRITE, Filters.commands(kind)) for kind in CommandKind]
+    rules += [Rule(Access.WRITE, Filters.OBJECT_EVENTS), Rule(Access.WRITE, level_filter(topics.alerts, backend))]
     return rules + _own(backend)
 
 

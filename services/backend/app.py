@@ -7,15 +7,19 @@ import time
 
 from flask import Flask, Response, g, request
 
+from services.backend.api.alerts.routes import api as alerts_api
 from services.backend.api.assets.routes import api as assets_api
 from services.backend.api.commands.routes import api as commands_api
 from services.backend.api.events.routes import api as events_api
+from services.backend.api.objects.routes import api as objects_api
+from services.backend.api.objects.routes import snapshots_api
 from services.backend.api.obstacles.routes import api as obstacles_api
 from services.backend.api.stream.routes import api as stream_api
 from services.backend.api.system.routes import api as system_api
 from services.backend.api.system.routes import web as web_api
 from services.backend.api.tracks.routes import api as tracks_api
 from services.backend.api.users.routes import api as users_api
+from services.backend.api.zones.routes import api as zones_api
 from services.backend.http import errors
 from services.backend.http.context import EXTENSION, BackendContext
 from services.backend.http.openapi import document
@@ -30,6 +34,10 @@ APIS: tuple[Api, ...] = (
     tracks_api,
     obstacles_api,
     commands_api,
+    objects_api,
+    snapshots_api,
+    zones_api,
+    alerts_api,
     stream_api,
     system_api,
     web_api,

@@ -25,6 +25,10 @@ DEFAULT_RETENTION_S: dict[str, int] = {
     "commands": 365 * DAY_S,
     "command_log": 365 * DAY_S,
     "dead_letters": 7 * DAY_S,
+    "object_events": 30 * DAY_S,
+    "snapshots": 30 * DAY_S,
+    "alerts": 365 * DAY_S,
+    "alert_log": 365 * DAY_S,
 }
 
 
@@ -85,6 +89,16 @@ class BackendSettings(BaseSettings):
         default=2.0, ge=0, le=60, title="How long the stream waits for a sequence number still being written"
     )
     stream_buffer: int = Field(default=10_000, ge=100, title="Recent stream entries kept in memory")
+    event_end_after_s: float = Field(default=10.0, gt=0, le=3600, title="An object event ends after this long unseen")
+    event_update_interval_s: float = Field(
+        default=1.0, ge=0, le=600, title="Object event updates are published at most once per ... (s)"
+    )
+    event_trajectory_interval_s: float = Field(default=1.0, gt=0, title="Event trajectories keep one point per ...")
+    event_trajectory_max: int = Field(default=600, ge=2, le=2000, title="Most points an event trajectory keeps")
+    snapshot_frames: int = Field(
+        default=64, ge=0, le=10_000, title="Frames kept to cut event snapshots from (0: no snapshots, no frames read)"
+    )
+    event_sweep_s: float = Field(default=0.5, gt=0, le=60, title="How often events unseen are looked for (s)")
 
     @field_validator("retention_s")
     @classmethod

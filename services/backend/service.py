@@ -13,11 +13,15 @@ from services.backend.batching import Batcher
 from services.backend.config import BackendSettings
 from services.backend.http.context import BackendContext
 from services.backend.ingest import SUBSCRIBED, Ingest
+from services.backend.lifecycle.engine import Lifecycle, LifecycleSettings
+from services.backend.lifecycle.snapshots import Snapshotter
+from services.backend.lifecycle.zonecache import ZoneCache
 from services.backend.live.hub import StreamHub
 from services.backend.metrics import Metrics
 from services.backend.store.database import Store
 from services.backend.sweeper import Periodic, apply_retention, expire_commands
 from shared.bus import Bus, BusSettings
+from shared.contracts.topics import Filters
 
 logger = logging.getLogger(__name__)
 
@@ -42,9 +46,19 @@ class Backend:
         )
         self.bus = Bus(bus_config, service=SERVICE, instance=settings.instance)
         self.bus.on_reject = lambda kind, _reason: self.metrics.rejected.labels(kind=kind, reason="invalid").inc()
+        self.zone_cache = ZoneCache(self.store.db)
+        self.lifecycle = Lifecycle(
+            LifecycleSettings(
+                end_after_s=settings.event_end_after_s, update_interval_s=settings.event_update_interval_s,
+                trajectory_interval_s=settings.event_trajectory_interval_s,
+                trajectory_max=settings.event_trajectory_max,
+            ),
+            self.zone_cache.get,
+        )  # fmt: skip
         self.ingest = Ingest(
             self.store.db, self.metrics, history_interval_s=settings.history_interval_s,
-            trajectory_interval_s=settings.trajectory_interval_s,
+            trajectory_interval_s=settings.trajectory_interval_s, lifecycle=self.lifecycle,
+            publish=self.bus.publish, snapshotter=Snapshotter(max_frames=settings.snapshot_frames),
         )  # fmt: skip
         self.ingest.listeners.append(self.hub.wake)
         self.batcher: Batcher | None = None
@@ -52,10 +66,12 @@ class Backend:
         self.housekeeping = [
             Periodic("command-timeouts", COMMAND_SWEEP_S, lambda: expire_commands(db, self.hub.wake)),
             Periodic("retention", settings.retention_interval_s, lambda: apply_retention(db, settings.retention_s)),
+            Periodic("event-ends", settings.event_sweep_s, self.ingest.expire),
         ]
         self.context = BackendContext(
             settings, self.store, self.metrics, self.hub, self.bus, bus_problem=self._bus_problem,
             ingest_pending=lambda: len(self.batcher) if self.batcher is not None else 0,
+            zones_changed=self.zone_cache.invalidate,
         )  # fmt: skip
         self.app = create_app(self.context)
 
@@ -93,6 +109,8 @@ class Backend:
         )  # fmt: skip
         for topic_filter in SUBSCRIBED:
             self.bus.subscribe_deferred(topic_filter, self.batcher.put, share_group=SHARE_GROUP)
+        if self.settings.snapshot_frames:
+            self.bus.subscribe_deferred(Filters.FRAMES, self.ingest.frame)
         self.bus.start()
         for job in self.housekeeping:
             job.start()

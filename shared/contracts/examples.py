@@ -37,6 +37,16 @@ from shared.contracts.common import (
 )
 from shared.contracts.deadletter import DeadLetter
 from shared.contracts.detections import Detection, Detections
+from shared.contracts.events import (
+    Alert,
+    AlertKind,
+    ClassVote,
+    EventPhase,
+    ObjectEvent,
+    Severity,
+    Sighting,
+    TrajectoryPoint,
+)
 from shared.contracts.frames import FrameHeader, FrameRef, PoseQuality
 from shared.contracts.localization import FixSource, LocalizedObject, Uncertainty
 from shared.contracts.telemetry import Telemetry, TelemetrySource
@@ -183,6 +193,44 @@ EXAMPLES: dict[TopicKind, Message] = {
             )
         ],
         processing_ms=19.0,
+    ),
+    TopicKind.OBJECT_EVENTS: ObjectEvent(
+        **_ids("object-event"),
+        event_id="5f0c2a9e41d84b7c9a3e2d1f6b8c7a90",
+        phase=EventPhase.UPDATE,
+        object_id="t17",
+        asset=ASSET,
+        camera=CAMERA,
+        label=ObjectClass.PERSON,
+        votes=[ClassVote(label=ObjectClass.PERSON, votes=41), ClassVote(label=ObjectClass.VEHICLE, votes=2)],
+        first_seen=T0,
+        last_seen=datetime(2026, 6, 1, 12, 0, 8, 400000, tzinfo=UTC),
+        fixes=43,
+        best_score=0.93,
+        best_frame_seq=1050,
+        sightings=[Sighting(asset=ASSET, camera=CAMERA)],
+        position=GeoPosition(lat=37.94209, lon=23.64725, alt_m=36.0),
+        ce90_m=3.1,
+        le90_m=0.5,
+        speed_mps=1.4,
+        heading_deg=212.0,
+        trajectory=[
+            TrajectoryPoint(time=T0, lat=37.94215, lon=23.64731, ce90_m=3.1),
+            TrajectoryPoint(time=datetime(2026, 6, 1, 12, 0, 8, tzinfo=UTC), lat=37.94209, lon=23.64725, ce90_m=3.1),
+        ],
+        zones=["pier"],
+    ),
+    TopicKind.ALERTS: Alert(
+        **_ids("alert"),
+        kind=AlertKind.ZONE_ENTRY,
+        severity=Severity.WARNING,
+        message="person entered zone pier",
+        raised_at=datetime(2026, 6, 1, 12, 0, 8, tzinfo=UTC),
+        event_id="5f0c2a9e41d84b7c9a3e2d1f6b8c7a90",
+        zone_id="pier",
+        asset=ASSET,
+        label=ObjectClass.PERSON,
+        position=GeoPosition(lat=37.94209, lon=23.64725, alt_m=36.0),
     ),
     TopicKind.DEAD_LETTER: DeadLetter(
         **_ids("deadletter"),

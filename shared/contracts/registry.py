@@ -18,6 +18,7 @@ from shared.contracts.commands import (
 )
 from shared.contracts.deadletter import DeadLetter
 from shared.contracts.detections import Detections
+from shared.contracts.events import Alert, ObjectEvent
 from shared.contracts.frames import FrameHeader
 from shared.contracts.localization import LocalizedObject
 from shared.contracts.telemetry import Telemetry
@@ -140,6 +141,24 @@ TOPICS: dict[TopicKind, TopicSpec] = {
             False,
             "Obstacles fused from a USV pair's two LiDAR views, each reported once.",
             "inus/v1/fusion/{group}/obstacles",
+        ),
+        TopicSpec(
+            TopicKind.OBJECT_EVENTS,
+            ObjectEvent,
+            1,
+            False,
+            False,
+            "One event per tracked object: new, then updates (rate-limited), then end after a time unseen.",
+            "inus/v1/events/{asset}/{camera}",
+        ),
+        TopicSpec(
+            TopicKind.ALERTS,
+            Alert,
+            1,
+            False,
+            False,
+            "Alerts (zone entry, loitering, speeding, asset offline), each raised once per cause.",
+            "inus/v1/alerts/{service}",
         ),
         TopicSpec(
             TopicKind.DEAD_LETTER,

@@ -47,6 +47,8 @@ class TopicKind(StrEnum):
     COMMAND_ACK = "command_ack"
     LIDAR_SCANS = "lidar_scans"
     OBSTACLES = "obstacles"
+    OBJECT_EVENTS = "object_events"
+    ALERTS = "alerts"
     DEAD_LETTER = "dead_letter"
 
 
@@ -152,6 +154,16 @@ def obstacles(group: str) -> str:
     return f"{PREFIX}/fusion/{check_name(group, 'group')}/obstacles"
 
 
+def object_events(asset: str, camera: str) -> str:
+    """Lifecycle (new, update, end) of the object events of one camera's tracked objects."""
+    return f"{PREFIX}/events/{check_name(asset, 'asset')}/{check_name(camera, 'camera')}"
+
+
+def alerts(service: str) -> str:
+    """Alerts raised by one service (zone entries, loitering, speeding, assets offline)."""
+    return f"{PREFIX}/alerts/{check_name(service, 'service')}"
+
+
 def dead_letter(service: str) -> str:
     """Messages a service refused, with the reason."""
     return f"{PREFIX}/deadletter/{check_name(service, 'service')}"
@@ -176,6 +188,8 @@ class Filters:
     COMMAND_ACKS = f"{PREFIX}/assets/+/cameras/+/acks"
     LIDAR_SCANS = f"{PREFIX}/assets/+/lidars/+/scans"
     OBSTACLES = f"{PREFIX}/fusion/+/obstacles"
+    OBJECT_EVENTS = f"{PREFIX}/events/+/+"
+    ALERTS = f"{PREFIX}/alerts/+"
     DEAD_LETTER = f"{PREFIX}/deadletter/+"
 
     @staticmethod
@@ -232,6 +246,10 @@ def parse(topic: str) -> ParsedTopic:
             return ParsedTopic(_CAMERA_LEAVES[leaf], asset=asset, camera=camera)
         case ["fusion", group, "obstacles"]:
             return ParsedTopic(TopicKind.OBSTACLES, group=group)
+        case ["events", asset, camera]:
+            return ParsedTopic(TopicKind.OBJECT_EVENTS, asset=asset, camera=camera)
+        case ["alerts", service]:
+            return ParsedTopic(TopicKind.ALERTS, service=service)
         case ["deadletter", service]:
             return ParsedTopic(TopicKind.DEAD_LETTER, service=service)
     raise TopicError(f"topic {topic!r} is not part of the {PREFIX} tree")

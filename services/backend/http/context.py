@@ -50,6 +50,7 @@ class BackendContext:
     token_cache: TokenCache = field(init=False)
     bus_problem: Callable[[], str | None] = field(default=lambda: None)
     ingest_pending: Callable[[], int] = field(default=lambda: 0)
+    zones_changed: Callable[[], None] = field(default=lambda: None)
 
     def __post_init__(self) -> None:
         self.limits = Limits.from_settings(self.settings)

@@ -43,15 +43,17 @@ class EventState:
     alerted: set[tuple[str, str]] = field(default_factory=set)
     published_wall: float = float("-inf")
     announced: bool = False
+    best_fix: LocalizedObject | None = None
+    best_dirty: bool = False
 
     @classmethod
     def start(cls, fix: LocalizedObject, wall: float) -> EventState:
         """The state of a new event from its first fix."""
-        state = cls(event_id(fix.asset, fix.camera, fix.object_id, fix.capture_time), fix, fix, wall, fixes=0)
+        state = cls(event_id(fix.asset, fix.camera, fix.object_id, fix.capture_time), fix, fix, wall)
         state.votes[fix.label] += 1
-        state.fixes = 1
         state.sightings[(fix.asset, fix.camera)] = None
         state.best_score, state.best_frame_seq = fix.score, fix.frame_seq
+        state.best_fix, state.best_dirty = fix, True
         state.trajectory.append(
             TrajectoryPoint(
                 time=fix.capture_time, lat=fix.position.lat, lon=fix.position.lon, ce90_m=fix.uncertainty.ce90_m
@@ -68,6 +70,7 @@ class EventState:
         self.sightings.setdefault((fix.asset, fix.camera), None)
         if fix.score > self.best_score:
             self.best_score, self.best_frame_seq = fix.score, fix.frame_seq
+            self.best_fix, self.best_dirty = fix, True
         if fix.capture_time <= self.last.capture_time:
             return
         self.last = fix
@@ -75,7 +78,8 @@ class EventState:
         point = TrajectoryPoint(
             time=fix.capture_time, lat=fix.position.lat, lon=fix.position.lon, ce90_m=fix.uncertainty.ce90_m
         )
-        if not self.trajectory or (fix.capture_time - self.trajectory[-1].time).total_seconds() >= trajectory_interval_s:
+        since = (fix.capture_time - self.trajectory[-1].time).total_seconds() if self.trajectory else None
+        if since is None or since >= trajectory_interval_s:
             self.trajectory.append(point)
             if len(self.trajectory) > trajectory_max:
                 self.trajectory = self.trajectory[:1] + self.trajectory[2::2]

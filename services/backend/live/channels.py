@@ -11,7 +11,7 @@ from typing import Any
 
 from services.backend.api.assets.service import telemetry_sample
 from services.backend.api.obstacles.models import ObstacleItem
-from services.backend.store import assets, commands, events, obstacles, tracks
+from services.backend.store import alerts, assets, commands, events, obstacles, tracks, zones
 from services.backend.store.documents import public, to_model
 from shared.contracts.assets import AssetStatus
 from shared.contracts.detections import Detections
@@ -39,6 +39,16 @@ def _command_event(doc: dict[str, Any]) -> dict[str, Any]:
     out = public(doc)
     out["time"] = doc["time"].isoformat()
     return {k: v for k, v in out.items() if k != "id"} | {"entry_id": doc["_id"]}
+
+
+def _alert(doc: dict[str, Any]) -> dict[str, Any]:
+    return alerts.to_alert(doc).model_dump(mode="json")
+
+
+def _zone_change(doc: dict[str, Any]) -> dict[str, Any]:
+    if doc["action"] == "deleted":
+        return {"id": doc["zone_id"], "deleted": True, "by": doc["by"], "at": doc["at"]}
+    return dict(doc["zone"])
 
 
 CHANNELS: dict[str, Channel] = {}
@@ -69,5 +79,7 @@ for _channel in (
         _command_event,
         "Command steps: issued, ack, timeout, unsent (command_id, event, status, ...)",
     ),
+    Channel("alerts", alerts.ALERT_LOG, _alert, "Alerts raised and acknowledged (Alert)"),
+    Channel("zones", zones.ZONE_LOG, _zone_change, "Zones created or changed (Zone), or deleted ({id, deleted})"),
 ):
     register(_channel)

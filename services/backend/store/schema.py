@@ -51,6 +51,14 @@ SPECS: tuple[CollectionSpec, ...] = (
     CollectionSpec("users", (), retention_key=None),
     CollectionSpec("tokens", (_ix("token_id"), _ix("user"), _ix("expires_key")), retention_key=None),
     CollectionSpec("counters", (), retention_key=None),
+    CollectionSpec(
+        "object_events", (_ix("lk"), _ix("label", "lk"), _ix("asset", "lk"), _ix("object_id", "lk")), retention_key="lk"
+    ),
+    CollectionSpec("snapshots", (_ix("sk"),)),
+    CollectionSpec("alerts", (_ix("sk"), _ix("open", "sk"))),
+    CollectionSpec("alert_log", (_ix("sk"), _ix("seq"))),
+    CollectionSpec("zones", (_ix("created_key"),), retention_key=None),
+    CollectionSpec("zone_log", (_ix("seq"), _ix("zone_id", "seq")), retention_key=None),
 )
 
 

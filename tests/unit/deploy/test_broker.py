@@ -245,6 +245,7 @@ READS = {
         TopicKind.LOCALIZED,
         TopicKind.COMMAND,
         TopicKind.SERVICE_AVAILABILITY,
+        TopicKind.OBJECT_EVENTS,
     },
     Role.BACKEND: set(TopicKind),
     Role.READONLY: set(TopicKind) - {TopicKind.FRAMES, TopicKind.LIDAR_SCANS},

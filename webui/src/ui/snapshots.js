@@ -19,7 +19,7 @@ export class Snapshots {
       this.cache.set(id, null);
       try {
         const res = await this.api.request("GET", `/events/${encodeURIComponent(id)}/snapshot`, { raw: true });
-        url = URL.createObjectURL(await res.blob());
+        url = res.status === 204 ? null : URL.createObjectURL(await res.blob()); // 204: no snapshot yet
       } catch {
         url = null;
       }

@@ -1,0 +1,1 @@
+"""Alerts raised by zones and asset outages: listed, streamed live, acknowledged by officers (audited)."""

@@ -1,0 +1,1 @@
+"""Object events: one per tracked object, with its lifecycle, votes, trajectory and motion."""

@@ -1,0 +1,191 @@
+"""The lifecycle of object events: fixes in, new/update/end events and alerts out, a batch at a time."""
+
+from __future__ import annotations
+
+import logging
+import threading
+import time
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field
+
+from services.backend.lifecycle.rules import ZoneRule, alert_id, evaluate
+from services.backend.lifecycle.state import EventState
+from shared.contracts.assets import AssetStatus, Availability, StreamState
+from shared.contracts.events import Alert, AlertKind, EventPhase, ObjectEvent, Severity
+from shared.contracts.localization import LocalizedObject
+
+logger = logging.getLogger(__name__)
+
+Key = tuple[str, str, str]
+STOPPED = frozenset({StreamState.STALLED, StreamState.FAILED})
+
+
+@dataclass(frozen=True, slots=True)
+class LifecycleSettings:
+    """How events are grouped, ended and announced."""
+
+    end_after_s: float = 10.0
+    update_interval_s: float = 1.0
+    trajectory_interval_s: float = 1.0
+    trajectory_max: int = 600
+
+
+@dataclass
+class Outcome:
+    """What a batch produced: events to store (newest state of each), events to publish, alerts raised."""
+
+    stored: dict[str, ObjectEvent] = field(default_factory=dict)
+    published: list[ObjectEvent] = field(default_factory=list)
+    alerts: list[Alert] = field(default_factory=list)
+    states: dict[str, EventState] = field(default_factory=dict)
+    best: dict[str, LocalizedObject] = field(default_factory=dict)
+    """Fixes that became their event's best since the last take (for snapshots)."""
+
+    def __bool__(self) -> bool:
+        return bool(self.stored or self.published or self.alerts)
+
+
+class Lifecycle:
+    """Groups localized fixes into one event per (asset, camera, track id) and raises alerts; thread-safe."""
+
+    def __init__(
+        self,
+        settings: LifecycleSettings,
+        zones: Callable[[], Sequence[ZoneRule]],
+        clock: Callable[[], float] = time.monotonic,
+    ) -> None:
+        self.settings = settings
+        self.zones = zones
+        self.clock = clock
+        self.active: dict[Key, EventState] = {}
+        self.assets: dict[str, Availability] = {}
+        self.streams: dict[tuple[str, str], StreamState] = {}
+        self._dirty: dict[str, EventState] = {}
+        self._ended: list[ObjectEvent] = []
+        self._alerts: list[Alert] = []
+        self._lock = threading.Lock()
+
+    def observe(self, fix: LocalizedObject) -> None:
+        """Absorb one fix: a new event, or an update of the object's running one."""
+        key = (fix.asset, fix.camera, fix.object_id)
+        wall = self.clock()
+        zones = self.zones()
+        with self._lock:
+            state = self.active.get(key)
+            gap = None if state is None else (fix.capture_time - state.last.capture_time).total_seconds()
+            if state is not None and gap is not None and gap > self.settings.end_after_s:
+                self._end(key, state)
+                state = None
+            if state is None:
+                state = EventState.start(fix, wall)
+                self.active[key] = state
+            else:
+                state.add(
+                    fix, wall, trajectory_interval_s=self.settings.trajectory_interval_s,
+                    trajectory_max=self.settings.trajectory_max,
+                )  # fmt: skip
+            self._alerts += evaluate(state, zones)
+            self._dirty[state.event_id] = state
+
+    def asset_status(self, status: AssetStatus) -> None:
+        """An asset that was online and reports offline raises an alert; so does a stream that stops."""
+        with self._lock:
+            before = self.assets.get(status.asset)
+            self.assets[status.asset] = status.state
+            for camera in status.cameras:
+                key = (status.asset, camera.camera)
+                was = self.streams.get(key)
+                self.streams[key] = camera.stream
+                if camera.stream in STOPPED and was is not None and was not in STOPPED:
+                    detail = f": {camera.detail}" if camera.detail else ""
+                    self._alerts.append(
+                        Alert(
+                            id=alert_id(AlertKind.STREAM_STALLED, status.asset, camera.camera, status.id),
+                            kind=AlertKind.STREAM_STALLED,
+                            severity=Severity.WARNING,
+                            message=f"stream {status.asset}/{camera.camera} {camera.stream.value}{detail}"[:500],
+                            raised_at=status.timestamp,
+                            asset=status.asset,
+                        )
+                    )
+            if before is Availability.ONLINE and status.state is Availability.OFFLINE:
+                reason = f": {status.reason}" if status.reason else ""
+                self._alerts.append(
+                    Alert(
+                        id=alert_id(AlertKind.ASSET_OFFLINE, status.asset, status.id),
+                        kind=AlertKind.ASSET_OFFLINE,
+                        severity=Severity.CRITICAL,
+                        message=f"asset {status.asset} went offline{reason}"[:500],
+                        raised_at=status.timestamp,
+                        asset=status.asset,
+                    )
+                )
+
+    def expire(self) -> None:
+        """End every event unseen for longer than the configured time (by the wall clock)."""
+        now = self.clock()
+        with self._lock:
+            for key, state in list(self.active.items()):
+                if now - state.seen_wall > self.settings.end_after_s:
+                    self._end(key, state)
+
+    def _end(self, key: Key, state: EventState) -> None:
+        del self.active[key]
+        self._dirty.pop(state.event_id, None)
+        self._ended.append(state.message(EventPhase.END))
+
+    def take(self) -> Outcome:
+        """What is due since the last take: new events and ends, updates at most once per interval, alerts.
+
+        An event's updates are stored and published together, at most once per ``update_interval_s``: the
+        rest wait in the dirty set for a later take (the sweep takes too, so the newest state lands soon).
+        """
+        wall = self.clock()
+        out = Outcome()
+        with self._lock:
+            dirty, ended, alerts = self._dirty, self._ended, self._alerts
+            self._dirty, self._ended, self._alerts = {}, [], []
+        later: dict[str, EventState] = {}
+        for state in dirty.values():
+            if state.best_dirty and state.best_fix is not None:
+                out.best[state.event_id] = state.best_fix
+                state.best_dirty = False
+            if state.announced and wall - state.published_wall < self.settings.update_interval_s:
+                later[state.event_id] = state  # stored and published with a later take
+                continue
+            message = state.message(EventPhase.UPDATE if state.announced else EventPhase.NEW)
+            out.stored[state.event_id] = message
+            out.states[state.event_id] = state
+            out.published.append(message)
+        if later:
+            with self._lock:
+                active = {st.event_id for st in self.active.values()}
+                for event_id, state in later.items():
+                    if event_id in active:
+                        self._dirty.setdefault(event_id, state)
+        for message in ended:
+            out.stored[message.event_id] = message
+            out.published.append(message)
+        out.alerts = alerts
+        return out
+
+    def committed(self, outcome: Outcome) -> None:
+        """The outcome is stored and published: its new events count as announced."""
+        wall = self.clock()
+        with self._lock:
+            for message in outcome.published:
+                state = outcome.states.get(message.event_id)
+                if state is not None:
+                    state.announced, state.published_wall = True, wall
+
+    def restore(self, outcome: Outcome) -> None:
+        """Put back what a failed write could not store, so the next take tries again."""
+        with self._lock:
+            self._alerts = outcome.alerts + self._alerts
+            active = {s.event_id for s in self.active.values()}
+            for event_id, state in outcome.states.items():
+                if event_id in active:
+                    self._dirty.setdefault(event_id, state)
+                    state.best_dirty = state.best_dirty or event_id in outcome.best
+            ends = [m for m in outcome.stored.values() if m.phase is EventPhase.END]
+            self._ended = ends + self._ended

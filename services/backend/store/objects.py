@@ -1,0 +1,64 @@
+"""Object events (one document per tracked object, rewritten as it changes): writes and queries."""
+
+from __future__ import annotations
+
+from datetime import datetime
+from typing import Any
+
+from pymongo import UpdateOne
+
+from services.backend.store.database import Db
+from services.backend.store.keys import sort_key
+from services.backend.store.query import Window, at_least, one_of, page
+from services.backend.store.writes import Writes
+from shared.contracts.events import ObjectEvent
+
+OBJECT_EVENTS = "object_events"
+_STORAGE = frozenset({"_id", "lk", "stored_at"})
+
+
+def event_writes(message: ObjectEvent, now: datetime) -> Writes:
+    """The event's newest state replaces its document (JSON types only: both servers read them back alike)."""
+    doc = message.model_dump(mode="json")
+    doc["lk"] = sort_key(message.last_seen, message.event_id)
+    doc["stored_at"] = now.isoformat()
+    return Writes(updates=[(OBJECT_EVENTS, UpdateOne({"_id": message.event_id}, {"$set": doc}, upsert=True))])
+
+
+def to_event(doc: dict[str, Any]) -> ObjectEvent:
+    """A stored document as the contract model."""
+    return ObjectEvent.model_validate({k: v for k, v in doc.items() if k not in _STORAGE})
+
+
+def conditions(
+    *,
+    labels: list[str] | None = None,
+    assets: list[str] | None = None,
+    cameras: list[str] | None = None,
+    phases: list[str] | None = None,
+    min_score: float | None = None,
+) -> dict[str, Any]:
+    """The filter of an object-event query."""
+    return {
+        **one_of("label", labels),
+        **one_of("asset", assets),
+        **one_of("camera", cameras),
+        **one_of("phase", phases),
+        **at_least("best_score", min_score),
+    }
+
+
+def find_page(db: Db, *, where: dict[str, Any], window: Window, limit: int) -> tuple[list[dict[str, Any]], str | None]:
+    """One page of object events by last-seen time and the key to continue after."""
+    return page(db[OBJECT_EVENTS], where, window, limit, field="lk")
+
+
+def get(db: Db, *, event_id: str) -> dict[str, Any] | None:
+    """One object event by its event id."""
+    return db[OBJECT_EVENTS].find_one({"_id": str(event_id)})
+
+
+def newest_of_track(db: Db, *, object_id: str) -> dict[str, Any] | None:
+    """The most recently seen event of a track id."""
+    found = list(db[OBJECT_EVENTS].find({"object_id": str(object_id)}).sort("lk", -1).limit(1))
+    return found[0] if found else None

@@ -1,0 +1,49 @@
+"""``python -m services.events``: send object events to TAK as Cursor-on-Target until Ctrl-C or SIGTERM."""
+
+from __future__ import annotations
+
+import logging
+import signal
+import sys
+import threading
+from types import FrameType
+
+from pydantic import ValidationError
+
+from services.events.config import EventsSettings
+from services.events.sender import CotSender
+from services.events.service import SERVICE, CotBridge, subscribe
+from shared.bus import Bus, BusSettings
+
+logger = logging.getLogger("services.events")
+
+
+def main() -> int:
+    """Connect, serve until a signal, say offline; exit 1 on a configuration error."""
+    logging.basicConfig(level=logging.INFO, format="%(asctime)s %(levelname)s %(name)s: %(message)s")
+    try:
+        settings = EventsSettings()
+        bus_settings = BusSettings()
+    except ValidationError as exc:
+        print(f"events config error: {exc}", file=sys.stderr)
+        return 1
+    stop = threading.Event()
+
+    def on_signal(signum: int, _frame: FrameType | None) -> None:
+        logger.info("%s received; stopping", signal.Signals(signum).name)
+        stop.set()
+
+    signal.signal(signal.SIGINT, on_signal)
+    signal.signal(signal.SIGTERM, on_signal)
+    sender = CotSender(settings.tak_url, multicast_ttl=settings.multicast_ttl)
+    bridge = CotBridge(settings, sender)
+    with Bus(bus_settings, service=SERVICE, instance=settings.instance) as bus:
+        subscribe(bridge, bus)
+        logger.info("events %s sending CoT to %s", settings.instance, settings.tak_url)
+        stop.wait()
+    sender.close()
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
