@@ -115,6 +115,7 @@ services:
       <<: *bus
       INUS_MQTT_USERNAME: localization
       INUS_MQTT_PASSWORD: ${INUS_BROKER_PASSWORD_LOCALIZATION:?set INUS_BROKER_PASSWORD_LOCALIZATION in .env}
+      INUS_LOCALIZATION_DETECTIONS_FROM: tracked
 
   usv_fusion:
     <<: *python-service

@@ -49,6 +49,8 @@ spec:
                 fieldRef: {fieldPath: metadata.name}
             - name: INUS_LOCALIZATION_SHARE_GROUP
               value: localization
+            - name: INUS_LOCALIZATION_DETECTIONS_FROM
+              value: tracked
             - name: INUS_LOCALIZATION_CALIBRATIONS_DIR
               value: /etc/inus/calibration
           readinessProbe:

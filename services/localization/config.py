@@ -162,6 +162,10 @@ class LocalizationSettings(BaseSettings):
 
     instance: str = Field(default="0", pattern=_NAME, title="Instance name (presence topic)")
     share_group: str = Field(default="localization", pattern=_NAME, title="Shared subscription group")
+    detections_from: Literal["detections", "tracked"] = Field(
+        default="detections",
+        title="Localize raw detections, or the tracking service's detections with their track ids (tracked)",
+    )
     calibrations_dir: Path | None = Field(
         default=None, title="Folder of calibration files named <calibration id>.json (the frames' calibration)"
     )

@@ -111,5 +111,6 @@ def _dead_letter(topic: str, message: Message, reason: str) -> DeadLetter:
 def subscribe(service: LocalizationService, bus: Bus) -> None:
     """Subscribe to every camera's detections and track updates, shared with the group's other workers."""
     group = service.settings.share_group
-    bus.subscribe(topics.Filters.DETECTIONS, service.on_delivery, share_group=group)
+    detections = topics.Filters.TRACKED if service.settings.detections_from == "tracked" else topics.Filters.DETECTIONS
+    bus.subscribe(detections, service.on_delivery, share_group=group)
     bus.subscribe(topics.Filters.TRACKS, service.on_delivery, share_group=group)

@@ -51,6 +51,7 @@ _SIM_FILES = f"{RUN_DIR}/sim"
 _DEMO_ENV = {
     "ingest": {"INUS_INGEST_ASSETS_FILE": "services/ingest/assets.demo.yaml"},
     "localization": {
+        "INUS_LOCALIZATION_DETECTIONS_FROM": "tracked",
         "INUS_LOCALIZATION_GROUND": json.dumps({"kind": "grid", "path": f"{_SIM_FILES}/dem.npz"}),
         "INUS_LOCALIZATION_CAMERAS": json.dumps(
             {

@@ -9,6 +9,7 @@ import zlib
 from pydantic import Field, model_validator
 from pydantic_settings import BaseSettings, SettingsConfigDict
 
+from services.tracking.mot import MotConfig
 from services.tracking.single import SingleTrackingConfig
 from services.tracking.trackers import TrackerModels
 
@@ -32,6 +33,10 @@ class TrackingSettings(BaseSettings):
     partition: int = Field(default=0, ge=0, title="This instance's share, 0 .. partitions-1")
     single: SingleTrackingConfig = Field(default_factory=SingleTrackingConfig, title="Single-object tracking")
     models: TrackerModels = Field(default_factory=TrackerModels, title="Model files of the DNN trackers")
+    mot: MotConfig = Field(default_factory=MotConfig, title="Multi-object tracking of detections (track ids)")
+    frame_memory: int = Field(
+        default=8, ge=1, le=200, title="Recent frames kept per camera, for the MOT's camera-motion estimate"
+    )
 
     @model_validator(mode="after")
     def _check(self) -> TrackingSettings:

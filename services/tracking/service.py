@@ -6,9 +6,12 @@ import logging
 import threading
 from collections.abc import Callable, Hashable
 
+import numpy as np
+
 from services.tracking.boxes import Detection
 from services.tracking.config import TrackingSettings
-from services.tracking.frames import Frame
+from services.tracking.frames import Frame, FrameDecodeError
+from services.tracking.mot import MultiObjectTracking
 from services.tracking.single import SingleTracking, StartRefused, StopRefused, TrackUpdate
 from shared.bus import Bus, Delivery
 from shared.contracts import topics
@@ -32,7 +35,9 @@ class TrackingService:
     def __init__(self, settings: TrackingSettings) -> None:
         self.settings = settings
         self.single = SingleTracking(settings.single, settings.models)
+        self.mot = MultiObjectTracking(settings.mot)
         self._refs: dict[str, dict[Hashable, FrameRef]] = {}
+        self._frames: dict[str, dict[int, Frame]] = {}
         self._commands: dict[str, str] = {}
         self._lock = threading.Lock()
 
@@ -48,21 +53,39 @@ class TrackingService:
             refs[ref.seq] = ref
             if len(refs) > self.settings.single.frame_buffer:
                 del refs[next(iter(refs))]
+            recent = self._frames.setdefault(camera, {})
+            recent[ref.seq] = frame
+            if len(recent) > self.settings.frame_memory:
+                recent.pop(next(iter(recent))).release()
             updates = self.single.process_frame(camera, frame)
             return [self._message(u) for u in updates]
 
     def handle_detections(self, message: Detections) -> Outbox:
-        """Offer a frame's detections to the camera's lost tracks for re-acquisition."""
+        """Give a frame's detections their multi-object track ids, and offer them to lost single tracks."""
         ref = message.frame
-        if not message.detections or not self.settings.serves(ref.asset, ref.camera):
+        if not self.settings.serves(ref.asset, ref.camera):
             return []
+        camera = f"{ref.asset}/{ref.camera}"
         found = [
             Detection((d.box.x1, d.box.y1, d.box.width, d.box.height), d.label.value, d.score)
             for d in message.detections
         ]
         with self._lock:
-            updates = self.single.reacquire(f"{ref.asset}/{ref.camera}", ref.seq, found)
-            return [self._message(u) for u in updates]
+            frame = self._frames.get(camera, {}).get(ref.seq)
+            ids = self.mot.update(camera, found, _pixels(frame))
+            out = [self._tracked(message, ids)] if message.detections else []
+            if found:
+                out += [self._message(u) for u in self.single.reacquire(camera, ref.seq, found)]
+            return out
+
+    def _tracked(self, message: Detections, ids: list[int | None]) -> tuple[str, Message]:
+        """The detections again with their track ids (``m<id>``; None while a track is unconfirmed)."""
+        detections = [
+            d.model_copy(update={"track_id": None if track is None else f"m{track}"})
+            for d, track in zip(message.detections, ids, strict=True)
+        ]
+        tracked = message.model_copy(update={"id": f"{message.id}:mot", "detections": detections})
+        return topics.tracked(message.frame.asset, message.frame.camera), tracked
 
     def handle_start(self, command: TrackStartCommand) -> Outbox:
         """Start a track, answering with an accepted or rejected acknowledgement."""
@@ -132,6 +155,16 @@ class TrackingService:
             track_id=track_id,
         )
         return topics.command_ack(command.asset, command.camera), ack
+
+
+def _pixels(frame: Frame | None) -> np.ndarray | None:
+    """The frame's pixels for the camera-motion estimate; None when the frame was not seen or is corrupt."""
+    if frame is None:
+        return None
+    try:
+        return frame.image
+    except FrameDecodeError:
+        return None
 
 
 def subscribe(service: TrackingService, bus: Bus) -> None:

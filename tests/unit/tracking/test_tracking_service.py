@@ -102,8 +102,31 @@ def test_lost_track_is_reacquired_from_published_detections() -> None:
         detector="test",
         detections=[Detection(box=_bbox(7), label=ObjectClass.VEHICLE, score=0.9)],
     )
-    [(_, update)] = service.handle_detections(seen)
+    (tracked_topic, tracked), (_, update) = service.handle_detections(seen)
+    assert tracked_topic == topics.tracked("uav1", "rgb") and isinstance(tracked, Detections)
     assert isinstance(update, TrackUpdate) and update.state is TrackState.REACQUIRED
+
+
+def test_detections_get_track_ids_that_stay_the_same_while_in_view() -> None:
+    service = TrackingService(TrackingSettings())
+    ids = []
+    for t in range(6):
+        ref = FrameRef(asset="uav1", camera="rgb", seq=t, capture_time=datetime.now(UTC), width=160, height=120)
+        message = Detections(
+            frame=ref,
+            detector="test",
+            detections=[
+                Detection(box=_bbox(t), label=ObjectClass.VEHICLE, score=0.9),
+                Detection(box=BBox(x1=120, y1=10, x2=140, y2=30), label=ObjectClass.PERSON, score=0.8),
+            ],
+        )
+        [(topic, tracked)] = service.handle_detections(message)
+        assert topic == topics.tracked("uav1", "rgb") and isinstance(tracked, Detections)
+        assert tracked.id == f"{message.id}:mot" and len(tracked.detections) == 2
+        ids.append([d.track_id for d in tracked.detections])
+    confirmed = ids[2:]
+    assert all(row == confirmed[0] for row in confirmed) and None not in confirmed[0]
+    assert confirmed[0][0] != confirmed[0][1]
 
 
 def test_an_instance_only_serves_its_cameras() -> None:
