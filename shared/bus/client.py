@@ -126,7 +126,8 @@ class Bus:
         if self.presence is not None:
             topic, message = self.presence.offline()
             client.will_set(topic, message.to_json(), qos=1, retain=True)
-        client.on_socket_open = _no_delay
+        if self.settings.tcp_nodelay:
+            client.on_socket_open = _no_delay
         client.on_connect = self._on_connect
         client.on_disconnect = self._on_disconnect
         client.on_message = self._on_message
@@ -322,13 +323,19 @@ class Bus:
         except RejectedMessage as exc:
             self._reject(item, str(exc))
             return
-        ack = self._countdown(item, 1 + sum(deferred for _, deferred in item.handlers))
+        sinks = sum(deferred for _, deferred in item.handlers)
+        ack = self._countdown(item, 1 + sinks) if sinks else None
         for handler, deferred in item.handlers:
             if deferred:
+                assert ack is not None
                 self._hand_over(handler, delivery, item, ack)
             elif not self._run_handler(handler, delivery, item):
                 return  # stopping while retrying: leave it unacknowledged for redelivery
-        ack()  # the immediate handlers' share
+        if ack is not None:
+            ack()  # the immediate handlers' share
+        else:
+            self._count("handled")
+            self._ack(item.mid, item.qos, item.generation)
 
     def _hand_over(self, sink: Callable[..., None], delivery: Delivery, item: Inbound, ack: Ack) -> None:
         try:

@@ -32,6 +32,10 @@ class BusSettings(BaseSettings):
     reconnect_max_s: int = Field(default=30, ge=1, title="Longest reconnect delay (s)")
     receive_maximum: int = Field(default=200, ge=1, le=65535, title="QoS 1 messages in flight to us at once")
     max_payload_bytes: int = Field(default=8 * 1024 * 1024, ge=1024, title="Largest payload accepted or sent")
+    tcp_nodelay: bool = Field(
+        default=True,
+        title="Send each packet at once (lower latency for sparse messages, lower throughput for bursts)",
+    )
     frame_buffer: int = Field(default=4, ge=1, le=1000, title="QoS 0 messages buffered per subscription")
 
     @model_validator(mode="after")
