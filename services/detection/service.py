@@ -8,6 +8,7 @@ frame reference passed through unchanged.
 
 from __future__ import annotations
 
+import base64
 import collections
 import hashlib
 import logging
@@ -29,6 +30,7 @@ from shared.bus import Bus, Delivery
 from shared.contracts import topics
 from shared.contracts.base import Message
 from shared.contracts.common import BBox, ObjectClass
+from shared.contracts.deadletter import MAX_KEPT_BYTES, DeadLetter
 from shared.contracts.detections import Detection, Detections
 from shared.contracts.frames import FrameHeader
 
@@ -45,6 +47,18 @@ class PendingFrame:
 
     header: FrameHeader
     data: bytes
+
+
+def _dead_letter(item: PendingFrame, reason: str) -> DeadLetter:
+    """A refused frame: its header and the first bytes of its image."""
+    frame = item.header.frame
+    return DeadLetter(
+        service=SERVICE,
+        topic=topics.frames(frame.asset, frame.camera),
+        reason=reason,
+        payload_size=len(item.data),
+        payload_head_b64=base64.b64encode(item.data[:MAX_KEPT_BYTES]).decode(),
+    )
 
 
 def inside(polygon: Polygon, x: float, y: float) -> bool:
@@ -148,9 +162,9 @@ class DetectionService:
             image = cv2.imdecode(np.frombuffer(item.data, np.uint8), cv2.IMREAD_ANYCOLOR)
             if image is None or image.shape[:2] != (frame.height, frame.width):
                 self.counters["bad_image"] += 1
-                logger.warning(
-                    "%s/%s seq %d: image does not decode to its header's size", frame.asset, frame.camera, frame.seq
-                )
+                reason = f"{frame.asset}/{frame.camera} seq {frame.seq}: image does not decode to its header's size"
+                logger.warning(reason)
+                self._publish(topics.dead_letter(SERVICE), _dead_letter(item, reason))
                 continue
             name = frame_detector_name(item.header, self.settings.camera(frame.asset, frame.camera))
             groups.setdefault(name, []).append((item, image))

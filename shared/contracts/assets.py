@@ -6,7 +6,7 @@ from enum import StrEnum
 
 from pydantic import AwareDatetime, Field
 
-from shared.contracts.base import Message, Model
+from shared.contracts.base import Message, Model, Name
 
 
 class Availability(StrEnum):
@@ -63,6 +63,6 @@ class AssetStatus(Message):
     kind: AssetKind = Field(title="Asset kind")
     state: Availability = Field(title="Online or offline")
     cameras: list[CameraInfo] = Field(default_factory=list, max_length=32, title="Cameras")
-    lidars: list[str] = Field(default_factory=list, max_length=8, title="LiDAR sensor names")
+    lidars: list[Name] = Field(default_factory=list, max_length=8, title="LiDAR sensor names")
     last_telemetry: AwareDatetime | None = Field(default=None, title="Time of the newest telemetry sample")
     reason: str | None = Field(default=None, max_length=500, title="Why it went offline, when known")

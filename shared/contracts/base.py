@@ -4,9 +4,9 @@ from __future__ import annotations
 
 import uuid
 from datetime import UTC, datetime
-from typing import ClassVar, Self
+from typing import Annotated, ClassVar, Self
 
-from pydantic import AwareDatetime, BaseModel, ConfigDict, Field, model_validator
+from pydantic import AwareDatetime, BaseModel, ConfigDict, Field, StringConstraints, model_validator
 
 
 def utc_now() -> datetime:
@@ -19,10 +19,14 @@ def new_id() -> str:
     return uuid.uuid4().hex
 
 
-class Model(BaseModel):
-    """Base of every contract model: frozen, strict about unknown fields."""
+Name = Annotated[str, StringConstraints(min_length=1, max_length=64)]
+"""A name inside a payload: an asset, camera, zone... (one topic level's length)."""
 
-    model_config = ConfigDict(extra="forbid", frozen=True, populate_by_name=True)
+
+class Model(BaseModel):
+    """Base of every contract model: frozen, strict about unknown fields, finite numbers only."""
+
+    model_config = ConfigDict(extra="forbid", frozen=True, populate_by_name=True, allow_inf_nan=False)
 
 
 class Message(Model):

@@ -6,7 +6,7 @@ from enum import StrEnum
 
 from pydantic import AwareDatetime, Field
 
-from shared.contracts.base import Message, Model
+from shared.contracts.base import Message, Model, Name
 from shared.contracts.common import GeoPosition, ObjectClass
 
 
@@ -63,7 +63,7 @@ class ObjectEvent(Message):
     speed_mps: float | None = Field(default=None, ge=0, le=200, title="Current speed over ground (m/s)")
     heading_deg: float | None = Field(default=None, ge=0, lt=360, title="Current heading from true north (deg)")
     trajectory: list[TrajectoryPoint] = Field(max_length=2000, title="Downsampled path, oldest first")
-    zones: list[str] = Field(default_factory=list, max_length=256, title="Zones it is inside now")
+    zones: list[Name] = Field(default_factory=list, max_length=256, title="Zones it is inside now")
 
 
 class AlertKind(StrEnum):

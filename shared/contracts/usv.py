@@ -13,7 +13,7 @@ from typing import Self
 import numpy as np
 from pydantic import AwareDatetime, Field, model_validator
 
-from shared.contracts.base import Message, Model
+from shared.contracts.base import Message, Model, Name
 from shared.contracts.common import GeoPosition, Pose
 
 SCAN_MAGIC = b"INL1"
@@ -51,7 +51,7 @@ class Obstacle(Model):
     position: GeoPosition = Field(title="Centre of the obstacle (WGS84)")
     size: ObstacleSize = Field(title="Box size")
     heading_deg: float | None = Field(default=None, ge=0, lt=360, title="Box heading from true north (deg)")
-    seen_by: list[str] = Field(min_length=1, max_length=8, title="USVs whose scans contain it")
+    seen_by: list[Name] = Field(min_length=1, max_length=8, title="USVs whose scans contain it")
     confidence: float = Field(ge=0, le=1, title="Confidence")
     n_points: int = Field(ge=0, title="Points in the fused cluster")
 
@@ -61,7 +61,7 @@ class ObstacleReport(Message):
 
     group: str = Field(min_length=1, max_length=64, title="USV pair (group) name")
     capture_time: AwareDatetime = Field(title="Capture time of the scan pair (UTC)")
-    usvs: list[str] = Field(min_length=1, max_length=8, title="USVs whose scans were fused")
+    usvs: list[Name] = Field(min_length=1, max_length=8, title="USVs whose scans were fused")
     obstacles: list[Obstacle] = Field(default_factory=list, max_length=1000, title="Obstacles")
     processing_ms: float | None = Field(default=None, ge=0, title="Pipeline time (ms)")
 

@@ -1,0 +1,281 @@
+"""Soak: N cameras (pre-encoded thermal frames) and two USVs (pre-simulated scans) through the platform's services.
+
+The services run as their own processes (``python -m services.<name>``: detection, localization, usv_fusion,
+back end) on a private Mosquitto and nx-27017. A probe subscribed to every QoS 1 product (detections,
+localized fixes, obstacle reports) measures the latency from capture time to its arrival; at the end the
+store must hold every product the probe saw (``lost`` counts those it does not). Frames and scans are QoS 0
+and dropped on purpose when a consumer falls behind (``frames_dropped_by_design`` is what the detector did
+not analyse). ``rss_growth`` is the largest relative growth of a service's resident memory between the end of
+the warm-up and the end of the run. Stops by itself after ``--seconds``.
+
+Run: .venv/bin/python bench/soak.py [--cameras 20] [--fps 5] [--scan-hz 10] [--seconds 600]
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import logging
+import os
+import subprocess
+import sys
+import tempfile
+import threading
+import time
+import uuid
+from datetime import UTC, datetime
+from pathlib import Path
+from typing import Any
+
+ROOT = Path(__file__).resolve().parents[1]
+if str(ROOT) not in sys.path:
+    sys.path.insert(0, str(ROOT))
+
+import cv2  # noqa: E402
+import numpy as np  # noqa: E402
+from pymongo import MongoClient  # noqa: E402
+
+from shared.bus import Bus, BusSettings, Delivery  # noqa: E402
+from shared.contracts.examples import EXAMPLES, POSE  # noqa: E402
+from shared.contracts.frames import FrameHeader, FrameRef, PoseQuality  # noqa: E402
+from shared.contracts.topics import Filters, TopicKind  # noqa: E402
+from shared.contracts.usv import LidarScanHeader  # noqa: E402
+from tests.fixtures.mongo import start_nx  # noqa: E402
+from tests.fixtures.mosquitto import start_dev_broker  # noqa: E402
+
+logger = logging.getLogger(__name__)
+
+WIDTH, HEIGHT = 640, 512
+WARMUP_S = 10.0
+DRAIN_S = 30.0
+START_S = 90.0
+COLLECTIONS = {"detections": "detections", "localized": "localized", "obstacles": "obstacles"}
+"""Probe channel -> the back end's collection."""
+USVS = ("usv1", "usv2")
+
+
+def thermal_frames(count: int, seed: int = 7) -> list[bytes]:
+    """``count`` JPEG thermal frames: a cool, noisy background with a few warm people- and vehicle-sized blobs."""
+    rng = np.random.default_rng(seed)
+    out = []
+    for _ in range(count):
+        image = rng.normal(60, 8, (HEIGHT, WIDTH)).clip(0, 255).astype(np.uint8)
+        for _ in range(rng.integers(2, 6)):
+            x, y = int(rng.integers(20, WIDTH - 60)), int(rng.integers(20, HEIGHT - 60))
+            w, h = (int(rng.integers(6, 12)), int(rng.integers(16, 30))) if rng.random() < 0.6 else (40, 22)
+            cv2.rectangle(image, (x, y), (x + w, y + h), int(rng.integers(180, 250)), -1)
+        ok, data = cv2.imencode(".jpg", cv2.GaussianBlur(image, (3, 3), 0), [cv2.IMWRITE_JPEG_QUALITY, 85])
+        assert ok
+        out.append(bytes(data))
+    return out
+
+
+def scan_views() -> dict[str, np.ndarray]:
+    """One simulated harbour pair's points per USV (simulated once, replayed)."""
+    from services.usv_fusion.simdata import simulate
+
+    pair = simulate(990_777, "calm", 8)
+    return {usv: view.points.astype(np.float32) for usv, view in zip(USVS, pair.views, strict=True)}
+
+
+class Probe:
+    """Records every QoS 1 product's id and capture-to-arrival latency."""
+
+    def __init__(self) -> None:
+        self.lock = threading.Lock()
+        self.seen: dict[str, set[str]] = {k: set() for k in COLLECTIONS}
+        self.latencies_ms: list[float] = []
+        self.online: set[str] = set()
+
+    def on_availability(self, delivery: Delivery) -> None:
+        message: Any = delivery.message
+        with self.lock:
+            (self.online.add if message.state == "online" else self.online.discard)(message.service)
+
+    def on(self, kind: str) -> Any:
+        def handle(delivery: Delivery) -> None:
+            message: Any = delivery.message
+            capture = message.frame.capture_time if kind == "detections" else message.capture_time
+            with self.lock:
+                if kind != "obstacles" or message.obstacles:  # an empty report stores nothing
+                    self.seen[kind].add(message.id)
+                self.latencies_ms.append((delivery.received_at - capture.timestamp()) * 1000)
+
+        return handle
+
+
+def rss(pid: int) -> int:
+    """Resident memory of ``pid`` (bytes)."""
+    for line in Path(f"/proc/{pid}/status").read_text().splitlines():
+        if line.startswith("VmRSS:"):
+            return int(line.split()[1]) * 1024
+    return 0
+
+
+def start_service(name: str, env: dict[str, str], log_dir: Path) -> subprocess.Popen[bytes]:
+    """``python -m services.<name>`` with its output in ``log_dir``."""
+    log = (log_dir / f"{name}.log").open("wb")
+    return subprocess.Popen([sys.executable, "-m", f"services.{name}"], cwd=ROOT, env=env, stdout=log, stderr=log)
+
+
+def percentile(values: list[float], q: float) -> float:
+    return float(np.percentile(values, q)) if values else float("nan")
+
+
+def run(cameras: int, fps: float, scan_hz: float, seconds: float) -> dict[str, Any]:
+    workdir = Path(tempfile.mkdtemp(prefix="inus-soak-"))
+    broker = start_dev_broker(workdir / "broker")
+    mongo_uri, nx = start_nx(workdir / "mongo")
+    database = f"soak_{uuid.uuid4().hex[:8]}"
+    env = {
+        **os.environ,
+        "MQTT_URL": broker.url,
+        "MONGO_URI": mongo_uri,
+        "INUS_MQTT_SESSION_EXPIRY_S": "0",
+        "INUS_BACKEND_DATABASE": database,
+        "INUS_BACKEND_ADMIN_PASSWORD": "soak-admin-password-31",
+        "INUS_BACKEND_PORT": "0",
+        "INUS_DETECTION_THREADS": "1",
+        "INUS_USV_FUSION_GROUPS": json.dumps({"harbour": list(USVS)}),
+        "INUS_LOCALIZATION_GROUND": json.dumps({"kind": "ellipsoid", "height_m": 36.0}),
+        "OMP_NUM_THREADS": "1",
+    }
+    services: dict[str, subprocess.Popen[bytes]] = {}
+    settings = BusSettings(url=broker.url, session_expiry_s=0)
+    probe = Probe()
+    watcher = Bus(settings, service="soak_probe", instance="0", persistent=False)
+    watcher.subscribe(Filters.DETECTIONS, probe.on("detections"))
+    watcher.subscribe(Filters.LOCALIZED, probe.on("localized"))
+    watcher.subscribe(Filters.OBSTACLES, probe.on("obstacles"))
+    watcher.subscribe(Filters.SERVICE_AVAILABILITY, probe.on_availability)
+    source = Bus(settings, service="ingest", instance="soak", persistent=False)
+    frames = thermal_frames(8)
+    views = scan_views()
+    try:
+        for name in ("backend", "detection", "localization", "usv_fusion"):
+            services[name] = start_service(name, env, workdir)
+        watcher.start()
+        source.start()
+        assert watcher.wait_connected(10) and source.wait_connected(10)
+        wait_online(probe, services, workdir)
+        rss_start: dict[str, int] = {}
+        started = time.monotonic()
+        counts = {"frames": 0, "scans": 0}
+        next_frame, next_scan, seq = started, started, 0
+        last_scan_t = datetime.now(UTC)
+        frame_period, scan_period = 1.0 / (fps * cameras), 1.0 / (scan_hz * len(USVS))
+        scan_header = EXAMPLES[TopicKind.LIDAR_SCANS]
+        assert isinstance(scan_header, LidarScanHeader)
+        while (now := time.monotonic()) < started + seconds:
+            if not rss_start and now >= started + min(WARMUP_S, seconds / 4):
+                rss_start = {n: rss(p.pid) for n, p in services.items()}
+            if now >= next_frame:
+                camera = seq % cameras
+                ref = FrameRef(
+                    asset=f"cam{camera:02d}", camera="ir", seq=seq // cameras, capture_time=datetime.now(UTC),
+                    width=WIDTH, height=HEIGHT, channels=1, pose=POSE, pose_quality=PoseQuality.INTERPOLATED,
+                )  # fmt: skip
+                source.publish_frame(FrameHeader(frame=ref), frames[seq % len(frames)])
+                seq += 1
+                counts["frames"] += 1
+                next_frame += frame_period
+            if now >= next_scan:
+                usv = USVS[counts["scans"] % 2]
+                points = views[usv]
+                t = datetime.now(UTC) if usv == USVS[0] else last_scan_t
+                last_scan_t = t
+                header = scan_header.model_copy(
+                    update={"asset": usv, "seq": counts["scans"] // 2, "capture_time": t, "n_points": len(points)}
+                )
+                source.publish_scan(header, points)
+                counts["scans"] += 1
+                next_scan += scan_period
+            time.sleep(max(0.0, min(next_frame, next_scan) - time.monotonic()))
+        elapsed = time.monotonic() - started
+        rss_end = {n: rss(p.pid) for n, p in services.items()}
+        lost_by_kind = drain(mongo_uri, database, probe)
+        with probe.lock:
+            products = sum(len(s) for s in probe.seen.values())
+            latencies = list(probe.latencies_ms)
+            by_kind = {k: len(v) for k, v in probe.seen.items()}
+        growth = {n: (rss_end[n] - rss_start[n]) / rss_start[n] for n in services if rss_start.get(n)}
+        return {
+            "cameras": cameras,
+            "fps": fps,
+            "usvs": len(USVS),
+            "scan_hz": scan_hz,
+            "seconds": round(elapsed, 1),
+            "frames_published": counts["frames"],
+            "scans_published": counts["scans"],
+            "products": by_kind,
+            "events_per_s": round(products / elapsed, 1),
+            "frames_analysed_per_s": round(by_kind["detections"] / elapsed, 1),
+            "latency_p50_ms": round(percentile(latencies, 50), 1),
+            "latency_p99_ms": round(percentile(latencies, 99), 1),
+            "lost": sum(lost_by_kind.values()),
+            "lost_by_kind": lost_by_kind,
+            "rss_start_mb": {n: round(v / 1e6, 1) for n, v in rss_start.items()},
+            "rss_end_mb": {n: round(v / 1e6, 1) for n, v in rss_end.items()},
+            "rss_growth": round(max(growth.values()), 3) if growth else None,
+            "services_alive": all(p.poll() is None for p in services.values()),
+        }
+    finally:
+        source.stop()
+        watcher.stop()
+        for proc in services.values():
+            proc.terminate()
+        for proc in services.values():
+            try:
+                proc.wait(10)
+            except subprocess.TimeoutExpired:
+                proc.kill()
+        nx.stop()
+        broker.server.stop()
+
+
+def wait_online(probe: Probe, services: dict[str, subprocess.Popen[bytes]], workdir: Path) -> None:
+    """Block until every service said online (it subscribes before it says so)."""
+    deadline = time.monotonic() + START_S
+    while True:
+        with probe.lock:
+            missing = set(services) - probe.online
+        if not missing:
+            return
+        dead = [n for n, p in services.items() if p.poll() is not None]
+        if dead or time.monotonic() > deadline:
+            raise RuntimeError(f"services not online: {sorted(missing)}, exited: {dead} (logs in {workdir})")
+        time.sleep(0.1)
+
+
+def drain(mongo_uri: str, database: str, probe: Probe) -> dict[str, int]:
+    """Wait (bounded) until the store holds every product the probe saw; returns how many it lacks, per kind."""
+    deadline = time.monotonic() + DRAIN_S
+    mongo: MongoClient[dict[str, Any]]
+    with MongoClient(mongo_uri) as mongo:
+        db: Any = mongo[database]
+        while True:
+            with probe.lock:
+                seen = {k: set(v) for k, v in probe.seen.items()}
+            missing = {}
+            for kind, ids in seen.items():
+                key = "report_id" if kind == "obstacles" else "_id"  # one document per obstacle of a report
+                stored = {d[key] for d in db[COLLECTIONS[kind]].find({}, {key: 1})}
+                missing[kind] = len(ids - stored)
+            if not any(missing.values()) or time.monotonic() > deadline:
+                return missing
+            time.sleep(1.0)
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--cameras", type=int, default=20)
+    parser.add_argument("--fps", type=float, default=5.0)
+    parser.add_argument("--scan-hz", type=float, default=10.0)
+    parser.add_argument("--seconds", type=float, default=600.0)
+    args = parser.parse_args()
+    logging.basicConfig(level=logging.WARNING, format="%(levelname)s %(name)s: %(message)s")
+    print(json.dumps(run(args.cameras, args.fps, args.scan_hz, args.seconds)))
+
+
+if __name__ == "__main__":
+    main()

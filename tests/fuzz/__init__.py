@@ -1,0 +1,1 @@
+"""Hostile input: property-based fuzzing of the payload parsers, the message handlers and the REST API."""

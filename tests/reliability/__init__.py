@@ -1,0 +1,1 @@
+"""Fault tests against the real broker, database and stack: restarts, kills, slow consumers."""
