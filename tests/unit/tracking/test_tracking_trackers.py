@@ -2,9 +2,10 @@
 
 from __future__ import annotations
 
+import subprocess
+import sys
 from pathlib import Path
 
-import cv2
 import numpy as np
 import onnx
 import pytest
@@ -26,19 +27,23 @@ from services.tracking.trackers import (
 )
 
 SEQUENCE = synthetic.single_target(n_frames=25)
+ROOT = Path(__file__).resolve().parents[3]
 
 
 @pytest.mark.parametrize("kind", BUILTIN_KINDS, ids=[k.value for k in BUILTIN_KINDS])
 def test_builtin_tracker_follows_a_moving_textured_rectangle(kind: TrackerKind) -> None:
-    # MIL and Boosting sample at random, per OpenCV worker thread: one thread and a fixed seed make the
-    # run the same whatever ran before.
-    threads = cv2.getNumThreads()
-    cv2.setNumThreads(1)
-    cv2.setRNGSeed(0)
-    try:
-        _follow(kind)
-    finally:
-        cv2.setNumThreads(threads)
+    # MIL and Boosting sample at random from OpenCV's per-thread generators, whose state depends on what the
+    # process ran before: a fresh process with one OpenCV thread and a fixed seed makes the run repeatable.
+    script = (
+        "import cv2; cv2.setNumThreads(1); cv2.setRNGSeed(0)\n"
+        "from tests.unit.tracking.test_tracking_trackers import _follow\n"
+        "from shared.contracts.tracks import TrackerKind\n"
+        f"_follow(TrackerKind({kind.value!r}))\n"
+    )
+    done = subprocess.run(
+        [sys.executable, "-c", script], check=False, cwd=ROOT, capture_output=True, text=True, timeout=120
+    )
+    assert done.returncode == 0, done.stderr[-2000:]
 
 
 def _follow(kind: TrackerKind) -> None:
