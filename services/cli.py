@@ -39,9 +39,10 @@ def _eval(args: argparse.Namespace) -> int:
 
 
 def _add_eval(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
-    """``inus eval detection|tracking|mot``: the measurements the issues name."""
+    """``inus eval detection|tracking|mot|usv``: the measurements the issues name."""
     from services.detection import eval_cli as detection_eval
     from services.tracking import eval_cli as tracking_eval
+    from services.usv_fusion import eval_cli as usv_eval
 
     evaluate = sub.add_parser("eval", help="evaluate detectors, trackers or the USV fusion")
     kinds = evaluate.add_subparsers(dest="what", required=True)
@@ -54,6 +55,9 @@ def _add_eval(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
     mot = kinds.add_parser("mot", help="MOTA, IDF1 and HOTA on MOT-style sequences")
     tracking_eval.add_mot_arguments(mot)
     mot.set_defaults(eval_func=tracking_eval.run_mot)
+    usv = kinds.add_parser("usv", help="MGNN-DANet against its baselines on held-out simulated harbour scenes")
+    usv_eval.add_arguments(usv)
+    usv.set_defaults(eval_func=usv_eval.run)
     evaluate.set_defaults(func=_eval)
 
 

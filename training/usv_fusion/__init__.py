@@ -1,0 +1,1 @@
+"""Training of MGNN-DANet, the USV fusion's target matcher (PyTorch; a training-only dependency)."""
