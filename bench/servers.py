@@ -30,7 +30,8 @@ def local_mosquitto() -> Iterator[int]:
     with tempfile.TemporaryDirectory() as tmp:
         port = free_port()
         conf = Path(tmp) / "mosquitto.conf"
-        conf.write_text(f"listener {port} 127.0.0.1\nallow_anonymous true\nmax_queued_messages 100000\nset_tcp_nodelay true\n")
+        settings = ["allow_anonymous true", "max_queued_messages 100000", "set_tcp_nodelay true"]
+        conf.write_text("\n".join([f"listener {port} 127.0.0.1", *settings]) + "\n")
         proc = subprocess.Popen([binary, "-c", str(conf)], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
         try:
             wait_for_port(port)
