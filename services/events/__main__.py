@@ -3,10 +3,7 @@
 from __future__ import annotations
 
 import logging
-import signal
 import sys
-import threading
-from types import FrameType
 
 from pydantic import ValidationError
 
@@ -14,27 +11,21 @@ from services.events.config import EventsSettings
 from services.events.sender import CotSender
 from services.events.service import SERVICE, CotBridge, subscribe
 from shared.bus import Bus, BusSettings
+from shared.runtime import configure_logging, stop_on_signals
 
 logger = logging.getLogger("services.events")
 
 
 def main() -> int:
     """Connect, serve until a signal, say offline; exit 1 on a configuration error."""
-    logging.basicConfig(level=logging.INFO, format="%(asctime)s %(levelname)s %(name)s: %(message)s")
+    configure_logging()
     try:
         settings = EventsSettings()
         bus_settings = BusSettings()
     except ValidationError as exc:
         print(f"events config error: {exc}", file=sys.stderr)
         return 1
-    stop = threading.Event()
-
-    def on_signal(signum: int, _frame: FrameType | None) -> None:
-        logger.info("%s received; stopping", signal.Signals(signum).name)
-        stop.set()
-
-    signal.signal(signal.SIGINT, on_signal)
-    signal.signal(signal.SIGTERM, on_signal)
+    stop = stop_on_signals(logger)
     sender = CotSender(settings.tak_url, multicast_ttl=settings.multicast_ttl)
     bridge = CotBridge(settings, sender)
     with Bus(bus_settings, service=SERVICE, instance=settings.instance) as bus:

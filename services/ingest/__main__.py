@@ -3,10 +3,7 @@
 from __future__ import annotations
 
 import logging
-import signal
 import sys
-import threading
-from types import FrameType
 
 from pydantic import ValidationError
 
@@ -14,6 +11,7 @@ from services.ingest.assets_loader import AssetsFileError, load_assets
 from services.ingest.config import IngestSettings
 from services.ingest.service import IngestService
 from shared.bus import BusSettings
+from shared.runtime import configure_logging, stop_on_signals
 
 logger = logging.getLogger("services.ingest")
 
@@ -21,7 +19,7 @@ logger = logging.getLogger("services.ingest")
 def main() -> int:
     """Load the asset file, run, say offline on stop; exit 1 on a configuration error."""
     if not logging.getLogger().handlers:
-        logging.basicConfig(level=logging.INFO, format="%(asctime)s %(levelname)s %(name)s: %(message)s")
+        configure_logging()
     try:
         settings = IngestSettings()
         bus_settings = BusSettings()
@@ -32,14 +30,7 @@ def main() -> int:
     except AssetsFileError as exc:
         print(f"ingest: {exc}", file=sys.stderr)
         return 1
-    stop = threading.Event()
-
-    def on_signal(signum: int, _frame: FrameType | None) -> None:
-        logger.info("%s received; stopping", signal.Signals(signum).name)
-        stop.set()
-
-    signal.signal(signal.SIGINT, on_signal)
-    signal.signal(signal.SIGTERM, on_signal)
+    stop = stop_on_signals(logger)
     try:
         service = IngestService(settings, bus_settings, loaded)
     except OSError as exc:

@@ -3,10 +3,7 @@
 from __future__ import annotations
 
 import logging
-import signal
 import sys
-import threading
-from types import FrameType
 
 from pydantic import ValidationError
 
@@ -14,27 +11,21 @@ from services.localization.config import LocalizationSettings
 from services.localization.service import SERVICE, LocalizationService, subscribe
 from services.localization.surfaces import NoGround
 from shared.bus import Bus, BusSettings
+from shared.runtime import configure_logging, stop_on_signals
 
 logger = logging.getLogger("services.localization")
 
 
 def main() -> int:
     """Connect, work until a signal, say offline; exit 1 on a configuration error."""
-    logging.basicConfig(level=logging.INFO, format="%(asctime)s %(levelname)s %(name)s: %(message)s")
+    configure_logging()
     try:
         settings = LocalizationSettings()
         bus_settings = BusSettings()
     except ValidationError as exc:
         print(f"localization config error: {exc}", file=sys.stderr)
         return 1
-    stop = threading.Event()
-
-    def on_signal(signum: int, _frame: FrameType | None) -> None:
-        logger.info("%s received; stopping", signal.Signals(signum).name)
-        stop.set()
-
-    signal.signal(signal.SIGINT, on_signal)
-    signal.signal(signal.SIGTERM, on_signal)
+    stop = stop_on_signals(logger)
     bus = Bus(bus_settings, service=SERVICE, instance=settings.instance)
     service = LocalizationService(settings, bus.publish)
     try:

@@ -65,7 +65,8 @@ def test_a_slow_consumer_drops_frames_but_never_events(mqtt_dev_broker: DevBroke
         sent: list[str] = []
         for i in range(FRAMES):
             frame = header.model_copy(update={"frame": header.frame.model_copy(update={"seq": i})})
-            producer.publish_frame(frame, image)
+            # written to the socket before the next: the growth measured is the consumer's, not the producer's queue
+            producer.publish_frame(frame, image).wait_for_publish(5)
             if i % (FRAMES // EVENTS) == 0 and len(sent) < EVENTS:
                 message = event(i)
                 sent.append(message.id)

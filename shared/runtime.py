@@ -1,0 +1,28 @@
+"""What every service's entry point does the same way: log format, and stopping on SIGINT/SIGTERM."""
+
+from __future__ import annotations
+
+import logging
+import signal
+import threading
+from types import FrameType
+
+LOG_FORMAT = "%(asctime)s %(levelname)s %(name)s: %(message)s"
+
+
+def configure_logging(level: int = logging.INFO) -> None:
+    """The platform's log line format on stderr."""
+    logging.basicConfig(level=level, format=LOG_FORMAT)
+
+
+def stop_on_signals(logger: logging.Logger) -> threading.Event:
+    """An event set by the first SIGINT or SIGTERM (logged), for a service's main loop to wait on."""
+    stop = threading.Event()
+
+    def on_signal(signum: int, _frame: FrameType | None) -> None:
+        logger.info("%s received; stopping", signal.Signals(signum).name)
+        stop.set()
+
+    signal.signal(signal.SIGINT, on_signal)
+    signal.signal(signal.SIGTERM, on_signal)
+    return stop
