@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import contextlib
 import json
 import logging
 import signal
@@ -16,6 +17,7 @@ from services.backend.config import BackendSettings
 from services.backend.http.openapi import document
 from services.backend.server import HttpServer
 from services.backend.service import Backend
+from shared.runtime import configure_logging
 
 logger = logging.getLogger("services.backend")
 
@@ -32,7 +34,7 @@ def main(argv: list[str] | None = None) -> int:
     if args.openapi:
         print(json.dumps(document(route_specs(), title=TITLE, version=API_VERSION), indent=2))
         return 0
-    logging.basicConfig(level=logging.INFO, format="%(asctime)s %(levelname)s %(name)s: %(message)s")
+    configure_logging()
     try:
         settings = BackendSettings()
     except ValidationError as exc:
@@ -41,10 +43,9 @@ def main(argv: list[str] | None = None) -> int:
     backend = Backend(settings)
     signal.signal(signal.SIGTERM, _terminate)
     try:
-        backend.start()
-        HttpServer(backend.app, settings).run()
-    except KeyboardInterrupt:
-        pass
+        with contextlib.suppress(KeyboardInterrupt):
+            backend.start()
+            HttpServer(backend.app, settings).run()
     finally:
         backend.stop()
     return 0

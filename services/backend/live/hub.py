@@ -92,8 +92,9 @@ class StreamHub:
             self._wake.wait(self.poll_s)
             self._wake.clear()
             try:
-                while self.poll() and not self._stopping.is_set():
-                    pass
+                more = True  # poll() says whether a full batch came back, i.e. whether more may be waiting
+                while more and not self._stopping.is_set():
+                    more = self.poll()
             except PyMongoError as exc:
                 logger.warning("live stream cannot read the store: %s", exc)
 
