@@ -6,6 +6,9 @@
   and detections received back; the publisher paces itself at 1.25 x the bare rate (a camera sends at its
   own rate; flooding would only measure dropping).
 
+The thermal model gets synthetic grey 640x512 frames; a three-channel model (the RGB model) gets 1280x720 frames
+rendered by the simulated world's survey UAV (``uav1/rgb``, seed 7, one every 3 s of flight).
+
 Run: .venv/bin/python -m bench.detection [--model models/thermal_detector.onnx] [--seconds 10]
 (prints one JSON object on its last line)
 """
@@ -37,6 +40,18 @@ from shared.contracts.frames import FrameHeader, FrameRef
 logger = logging.getLogger(__name__)
 
 WIDTH, HEIGHT = 640, 512
+
+
+def simulated_rgb_frames(count: int, seed: int = 7) -> list[np.ndarray]:
+    """Colour 1280x720 frames (BGR) of the simulated world's survey UAV, one every 3 s of flight."""
+    from services.sim.world.config import WorldConfig
+    from services.sim.world.presets import resolve
+    from services.sim.world.render import RenderOptions
+    from services.sim.world.scene import get_world
+    from services.sim.world.simcam import SimulatedCamera
+
+    camera = SimulatedCamera(get_world(WorldConfig(seed=seed)), resolve("uav1/rgb"), seed, RenderOptions())
+    return [camera.frame(i, 1.0 + 3.0 * i).result.image for i in range(count)]
 
 
 def synthetic_frames(count: int, seed: int = 0) -> list[np.ndarray]:
@@ -110,15 +125,17 @@ def service_fps(model: Path, frames: Sequence[np.ndarray], seconds: float, rate:
             warmup = 1.0
             started = time.perf_counter()
             seq = 0
+            height, width = frames[0].shape[:2]
+            channels = 1 if frames[0].ndim == 2 else frames[0].shape[2]
             while time.perf_counter() - started < seconds + warmup:
                 ref = FrameRef(
                     asset="bench",
-                    camera="ir",
+                    camera="ir" if channels == 1 else "rgb",
                     seq=seq,
                     capture_time=datetime.now(UTC),
-                    width=WIDTH,
-                    height=HEIGHT,
-                    channels=1,
+                    width=width,
+                    height=height,
+                    channels=channels,
                 )
                 camera_bus.publish_frame(FrameHeader(frame=ref), jpegs[seq % len(jpegs)])
                 seq += 1
@@ -143,14 +160,15 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--frames", type=int, default=32)
     parser.add_argument("--threads", type=int, help="onnxruntime threads (default: all cores)")
     args = parser.parse_args(argv)
-    frames = synthetic_frames(args.frames)
     detector = YoloDetector(YoloConfig(model=args.model, threads=args.threads))
+    frames = synthetic_frames(args.frames) if detector.model.channels == 1 else simulated_rgb_frames(args.frames)
     bare = bare_fps(detector, frames, args.seconds)
     pipeline = detector_fps(detector, frames, args.seconds)
     served = service_fps(args.model, frames, args.seconds, 1.25 * bare, args.threads)
     result = {
         "model": args.model.name,
         "input": list(detector.input_size),
+        "frame": list(frames[0].shape),
         "threads": args.threads,
         "bare_fps": round(bare, 2),
         "detector_fps": round(pipeline, 2),

@@ -17,8 +17,16 @@ logger = logging.getLogger(__name__)
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     """Add the evaluation options to ``parser``."""
-    parser.add_argument("--images", type=Path, required=True, help="folder of images")
-    parser.add_argument("--labels", type=Path, required=True, help="annotations folder (COCO: the .json file)")
+    parser.add_argument(
+        "--images", type=Path, action="append", required=True, help="folder of images (repeatable: pooled)"
+    )
+    parser.add_argument(
+        "--labels",
+        type=Path,
+        action="append",
+        required=True,
+        help="annotations folder (COCO: the .json file); one per --images, or one for all",
+    )
     parser.add_argument("--format", choices=FORMATS, required=True, help="annotation format")
     parser.add_argument(
         "--detector",

@@ -217,8 +217,8 @@ def run_detector(
 
 
 def evaluate(
-    images_dir: Path | str,
-    labels_dir: Path | str,
+    images_dir: Path | str | Sequence[Path | str],
+    labels_dir: Path | str | Sequence[Path | str],
     fmt: Format,
     detector_name: str | None = None,
     *,
@@ -235,11 +235,24 @@ def evaluate(
 ) -> dict[str, Any]:
     """Evaluate a detector on an annotated image set; returns CM, CR, Q, mAP50, per_class and counts.
 
+    ``images_dir`` and ``labels_dir`` may be lists of equal length (several sequences, pooled); one labels
+    entry serves every images folder (a COCO file covering them all).
+
     ``detector_name`` picks the detector (see ``registry.build_detector``); None picks the one a camera of
     that kind would use (the thermal model for one-channel frames). ``score_threshold`` overrides the
     detector's operating point for CM/CR/Q; ``plot`` writes a precision-recall PNG there.
     """
-    samples = load_dataset(images_dir, labels_dir, fmt, split=split, class_map=class_map, names=names)
+    image_dirs = [images_dir] if isinstance(images_dir, (str, Path)) else list(images_dir)
+    label_dirs = [labels_dir] if isinstance(labels_dir, (str, Path)) else list(labels_dir)
+    if len(label_dirs) == 1:
+        label_dirs *= len(image_dirs)
+    if len(label_dirs) != len(image_dirs):
+        raise ValueError(f"{len(image_dirs)} image folders but {len(label_dirs)} label folders")
+    samples = [
+        sample
+        for images, labels in zip(image_dirs, label_dirs, strict=True)
+        for sample in load_dataset(images, labels, fmt, split=split, class_map=class_map, names=names)
+    ]
     if not samples:
         raise ValueError(f"no images in {images_dir}")
     if detector is None:

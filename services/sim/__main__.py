@@ -22,7 +22,13 @@ def _export(args: argparse.Namespace) -> int:
     from services.sim.world.export import export_dataset
 
     world = export_dataset(
-        args.out, seed=args.seed, n_frames=args.n, cameras=tuple(args.camera), variants=tuple(args.variant)
+        args.out,
+        seed=args.seed,
+        n_frames=args.n,
+        cameras=tuple(args.camera),
+        variants=tuple(args.variant),
+        start_s=args.start,
+        frame_interval_s=args.interval,
     )
     print(f"wrote {world.frames} frames in {len(world.sequences)} sequences to {world.out_dir}")
     return 0
@@ -49,6 +55,8 @@ def main(argv: list[str] | None = None) -> int:
     export.add_argument("-n", type=int, default=100, help="frames per camera and variant, or scan pairs")
     export.add_argument("--camera", action="append", default=None, help="camera preset (repeatable)")
     export.add_argument("--variant", action="append", default=None, help="day or night (repeatable)")
+    export.add_argument("--start", type=float, default=0.0, help="world time of the first frame (s)")
+    export.add_argument("--interval", type=float, default=None, help="seconds between frames (default: frame period)")
     export.add_argument("--harbour", action="store_true", help="export harbour LiDAR scans instead")
     prepare = sub.add_parser("prepare", help="write the world's ground and camera calibrations for localization")
     prepare.add_argument("--out", required=True, help="output folder")

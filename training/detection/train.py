@@ -42,31 +42,39 @@ class Split:
     names: list[str] | None
 
 
-def resolve_data(data: Path) -> tuple[Split, Split]:
-    """(train, val) splits of ``--data`` (a HIT-UAV-like folder or a YAML description)."""
+def resolve_data(data: Path) -> tuple[list[Split], list[Split]]:
+    """(train, val) splits of ``--data``: a HIT-UAV-like folder, or a YAML file naming ``format`` and, for
+    ``train`` and ``val``, one entry or a list of entries with ``images``, ``labels`` and an optional ``split``
+    (paths relative to the YAML file)."""
     if data.is_dir():
-        return tuple(  # type: ignore[return-value]
-            Split("voc", data / "images", data / "annotations", data / f"{part}.txt", None) for part in ("train", "val")
+        return (
+            [Split("voc", data / "images", data / "annotations", data / "train.txt", None)],
+            [Split("voc", data / "images", data / "annotations", data / "val.txt", None)],
         )
     spec = yaml.safe_load(data.read_text())
     fmt = spec["format"]
     if fmt not in FORMATS:
         raise ValueError(f"format {fmt!r} is not one of {FORMATS}")
     names = names_from_yaml(data) if "names" in spec else None
-    splits = []
-    for part in ("train", "val"):
-        entry = spec[part]
-        base = data.parent
-        split = entry.get("split")
-        splits.append(
-            Split(fmt, base / entry["images"], base / entry["labels"], base / split if split else None, names)
-        )
-    return splits[0], splits[1]
+    base = data.parent
+
+    def entries(part: str) -> list[Split]:
+        listed = spec[part] if isinstance(spec[part], list) else [spec[part]]
+        return [
+            Split(fmt, base / e["images"], base / e["labels"], base / e["split"] if e.get("split") else None, names)
+            for e in listed
+        ]
+
+    return entries("train"), entries("val")
 
 
-def load(split: Split) -> list[Sample]:
-    """Samples of a split."""
-    return load_dataset(split.images, split.labels, split.fmt, split=split.split, names=split.names)  # type: ignore[arg-type]
+def load(splits: list[Split]) -> list[Sample]:
+    """Samples of one or more splits, in order."""
+    return [
+        sample
+        for split in splits
+        for sample in load_dataset(split.images, split.labels, split.fmt, split=split.split, names=split.names)  # type: ignore[arg-type]
+    ]
 
 
 def focal_loss(logits: torch.Tensor, heat: torch.Tensor, weight: torch.Tensor) -> torch.Tensor:
@@ -107,7 +115,7 @@ def train(args: argparse.Namespace) -> CentreNet:
     train_split, _ = resolve_data(args.data)
     sampler = CropSampler(load(train_split), channels=args.channels)
     height, width = args.imgsz
-    model = CentreNet(num_classes=len(sampler.classes), in_channels=args.channels)
+    model = CentreNet(num_classes=len(sampler.classes), in_channels=args.channels, width=tuple(args.width))
     ema = copy.deepcopy(model).eval()
     steps_per_epoch = len(sampler) // args.batch
     total = steps_per_epoch * args.epochs
@@ -202,6 +210,9 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
     parser.add_argument("--export", type=Path, help="where to write the ONNX model (default OUT/model.onnx)")
     parser.add_argument("--imgsz", type=int, nargs=2, default=(320, 384), metavar=("H", "W"))
     parser.add_argument("--channels", type=int, choices=(1, 3), default=1, help="1 thermal/grey, 3 colour")
+    parser.add_argument(
+        "--width", type=int, nargs=5, default=(16, 32, 64, 96, 128), help="backbone channels at strides 2 to 32"
+    )
     parser.add_argument("--batch", type=int, default=16)
     parser.add_argument("--crop", type=int, default=256, help="square training crop, multiple of 32")
     parser.add_argument("--scale-jitter", type=float, default=1.25)

@@ -178,6 +178,18 @@ def test_cli_prints_one_json_object(tmp_path: Path, capsys: pytest.CaptureFixtur
     assert "person" in capsys.readouterr().out
 
 
+def test_cli_pools_several_image_folders(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    first, first_labels = write_frames(tmp_path / "a")
+    second, second_labels = write_frames(tmp_path / "b")
+    argv = ["--format", "voc", "--detector", "obia", "--json", "--no-progress"]
+    pairs = ["--images", str(first), "--labels", str(first_labels), "--images", str(second), "--labels"]
+    assert eval_cli.main([*pairs, str(second_labels), *argv]) == 0
+    result = json.loads(capsys.readouterr().out)
+    assert result["images"] == 4 and (result["TP"], result["FP"], result["FN"]) == (4, 2, 2)
+    with pytest.raises(ValueError, match="2 image folders but 3 label folders"):
+        evaluate([first, second], [first_labels, second_labels, first_labels], "voc", "obia", progress=False)
+
+
 def test_matplotlib_plot_when_installed(tmp_path: Path) -> None:
     pytest.importorskip("matplotlib")
     curves = {"person": (np.array([0.5, 1.0]), np.array([1.0, 0.5]))}

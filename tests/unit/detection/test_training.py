@@ -63,3 +63,29 @@ def test_exported_model_is_read_by_the_yolov8_decoder(tmp_path: Path) -> None:
     v = found[0]
     assert v.label == "vehicle" and v.score == pytest.approx(1 / (1 + math.exp(-3.0)), abs=1e-5)
     assert (v.x1, v.y1, v.x2, v.y2) == pytest.approx((cx - w / 2, cy - h / 2, cx + w / 2, cy + h / 2), abs=1e-2)
+
+
+def _yolo_set(root: Path, name: str, boxes: list[str]) -> None:
+    import cv2
+
+    (root / name / "images").mkdir(parents=True)
+    (root / name / "labels").mkdir(parents=True)
+    cv2.imwrite(str(root / name / "images" / f"{name}_1.jpg"), np.zeros((40, 60, 3), np.uint8))
+    (root / name / "labels" / f"{name}_1.txt").write_text("\n".join(boxes) + "\n")
+
+
+def test_data_yaml_with_several_train_entries_loads_them_all(tmp_path: Path) -> None:
+    from training.detection.sim_data import write_yaml
+    from training.detection.train import load, resolve_data
+
+    _yolo_set(tmp_path / "train_a", "seq", ["0 0.5 0.5 0.1 0.2"])
+    _yolo_set(tmp_path / "train_b", "seq", ["1 0.25 0.25 0.2 0.2", "0 0.7 0.7 0.1 0.1"])
+    _yolo_set(tmp_path / "val", "seq", ["1 0.5 0.5 0.5 0.5"])
+    path = write_yaml(tmp_path, ["train_a", "train_b"], "val")
+    train, val = resolve_data(path)
+    assert [s.images for s in train] == [tmp_path / "train_a/seq/images", tmp_path / "train_b/seq/images"]
+    samples = load(train)
+    assert [[b.label for b in s.objects] for s in samples] == [["person"], ["vehicle", "person"]]
+    (only,) = load(val)
+    assert only.objects[0].label == "vehicle"
+    assert (only.objects[0].x1, only.objects[0].x2) == pytest.approx((15.0, 45.0))
