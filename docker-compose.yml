@@ -1,6 +1,7 @@
 # INUS on one host: MongoDB and Mosquitto (official images), the broker's one-shot secrets job, and every
 # service built from deploy/docker/. `cp .env.example .env`, fill in the passwords, then `docker compose up -d`;
-# add `--profile sim` for the simulated assets. See docs/deployment.md.
+# add `--profile sim` for the simulated assets, `--profile tak` for Cursor-on-Target to a TAK server. See
+# docs/deployment.md.
 name: inus
 
 x-python-service: &python-service
@@ -148,6 +149,20 @@ services:
       MONGO_URI: mongodb://${INUS_MONGO_USER:-inus}:${INUS_MONGO_PASSWORD:?set INUS_MONGO_PASSWORD in .env}@mongo:27017/?authSource=admin
       INUS_BACKEND_HOST: 0.0.0.0
       INUS_BACKEND_PORT: "8080"
+
+  events:
+    <<: *python-service
+    profiles: ["tak"]
+    build:
+      context: .
+      dockerfile: deploy/docker/events.Dockerfile
+    command: ["python", "-m", "services.events"]
+    environment:
+      <<: *bus
+      INUS_MQTT_USERNAME: events
+      INUS_MQTT_PASSWORD: ${INUS_BROKER_PASSWORD_EVENTS:?set INUS_BROKER_PASSWORD_EVENTS in .env}
+      INUS_EVENTS_TAK_URL: ${INUS_EVENTS_TAK_URL:-udp://239.2.3.1:6969}
+      INUS_EVENTS_VIDEO_BASE_URL: ${INUS_EVENTS_VIDEO_BASE_URL:-}
 
   sim-uav1:
     <<: *python-service

@@ -29,6 +29,7 @@ class Role(StrEnum):
     SERVICE = "service"
     BACKEND = "backend"
     READONLY = "readonly"
+    BRIDGE = "bridge"
 
 
 class AccountError(ValueError):
@@ -65,8 +66,12 @@ class AccountSettings(BaseSettings):
     )
     backend_users: UserList = Field(default_factory=lambda: ["backend"], title="Back-end user names")
     readonly_users: UserList = Field(default_factory=list, title="Read-only external consumer user names")
+    bridge_users: UserList = Field(
+        default_factory=lambda: ["events"],
+        title="Bridge user names: read what they forward to other systems (events: Cursor-on-Target to TAK)",
+    )
 
-    @field_validator("asset_users", "service_users", "backend_users", "readonly_users", mode="before")
+    @field_validator("asset_users", "service_users", "backend_users", "readonly_users", "bridge_users", mode="before")
     @classmethod
     def _split(cls, value: Any) -> list[str]:
         return _names(value)
@@ -89,6 +94,7 @@ class AccountSettings(BaseSettings):
             Role.SERVICE: self.service_users,
             Role.BACKEND: self.backend_users,
             Role.READONLY: self.readonly_users,
+            Role.BRIDGE: self.bridge_users,
         }
 
 

@@ -118,11 +118,28 @@ def readonly_rules(_consumer: str) -> list[Rule]:
     ]
 
 
+BRIDGED = (
+    Filters.OBJECT_EVENTS,
+    Filters.LOCALIZED,
+    Filters.OBSTACLES,
+    Filters.ASSET_STATUS,
+    Filters.TELEMETRY,
+    Filters.SERVICE_AVAILABILITY,
+)
+"""What a bridge reads: the derived products and the assets' state (availability also for its health check)."""
+
+
+def bridge_rules(bridge: str) -> list[Rule]:
+    """A bridge (the CoT bridge ``events``) reads what it forwards and writes only its own presence."""
+    return [Rule(Access.READ, t) for t in BRIDGED] + _own(bridge)
+
+
 RULES: dict[Role, Callable[[str], list[Rule]]] = {
     Role.ASSET: asset_rules,
     Role.SERVICE: service_rules,
     Role.BACKEND: backend_rules,
     Role.READONLY: readonly_rules,
+    Role.BRIDGE: bridge_rules,
 }
 
 

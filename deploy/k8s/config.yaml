@@ -12,6 +12,8 @@ data:
   # Seeds of the MongoDB replica set (mongo.yaml); the back end adds the credentials from Secret inus-env.
   MONGO_HOSTS: mongo-0.mongo:27017,mongo-1.mongo:27017,mongo-2.mongo:27017
   MONGO_REPLICA_SET: rs0
+  # The TAK server's CoT input for the Cursor-on-Target bridge (events.yaml): tcp://host:port or udp://host:port.
+  TAK_URL: tcp://tak.example.org:8087
 ---
 # Ingest asset files (schema: services/ingest/assets.py, docs/ingest.md), one key per asset group: each
 # ingest Deployment in ingest.yaml serves one group. Relative paths resolve against /etc/inus/assets, where the

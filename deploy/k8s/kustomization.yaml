@@ -17,6 +17,7 @@ resources:
   - tracking.yaml
   - ingest.yaml
   - usv_fusion.yaml
+  - events.yaml
   - networkpolicy.yaml
 # Point the platform's images at your registry and release in one place.
 images:
@@ -31,4 +32,6 @@ images:
   - name: inus/ingest
     newTag: "0.1.0"
   - name: inus/usv_fusion
+    newTag: "0.1.0"
+  - name: inus/events
     newTag: "0.1.0"

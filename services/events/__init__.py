@@ -1,1 +1,1 @@
-"""The events service: object events sent on to TAK clients as Cursor-on-Target XML (UDP or TCP)."""
+"""The events service: object events, tracks, USV obstacles and assets sent to TAK as Cursor-on-Target XML."""

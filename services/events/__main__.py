@@ -1,4 +1,4 @@
-"""``python -m services.events``: send object events to TAK as Cursor-on-Target until Ctrl-C or SIGTERM."""
+"""``python -m services.events``: send events, tracks, obstacles and assets to TAK as CoT until Ctrl-C or SIGTERM."""
 
 from __future__ import annotations
 
@@ -26,13 +26,21 @@ def main() -> int:
         print(f"events config error: {exc}", file=sys.stderr)
         return 1
     stop = stop_on_signals(logger)
-    sender = CotSender(settings.tak_url, multicast_ttl=settings.multicast_ttl)
-    bridge = CotBridge(settings, sender)
-    with Bus(bus_settings, service=SERVICE, instance=settings.instance) as bus:
+    sender = CotSender(settings.tak_url, multicast_ttl=settings.multicast_ttl, retry_s=settings.tcp_retry_s)
+    bridge = CotBridge(settings, sender).start()
+    # A clean session: what was published while the bridge was away is past, and TAK wants the present.
+    with Bus(bus_settings, service=SERVICE, instance=settings.instance, persistent=False) as bus:
         subscribe(bridge, bus)
-        logger.info("events %s sending CoT to %s", settings.instance, settings.tak_url)
+        logger.info(
+            "events %s sending %s as CoT to %s",
+            settings.instance,
+            ", ".join(s.value for s in settings.sources),
+            settings.tak_url,
+        )
         stop.wait()
+    bridge.stop()
     sender.close()
+    logger.info("events %s: %d CoT messages sent, %d failed", settings.instance, bridge.sent, bridge.failed)
     return 0
 
 

@@ -1,23 +1,17 @@
-"""Cursor-on-Target 2.0 XML for object events: type codes by class, ce/le from CE90/LE90, stale times, motion."""
+"""Cursor-on-Target 2.0 XML: one ``Cot`` item (what every mapping produces) serialized as a CoT event."""
 
 from __future__ import annotations
 
+import math
 import xml.etree.ElementTree as ET
-from datetime import UTC, datetime, timedelta
+from dataclasses import dataclass, field
+from datetime import UTC, datetime
 
-from shared.contracts.common import AltitudeReference, ObjectClass
-from shared.contracts.events import EventPhase, ObjectEvent
+from shared.contracts.common import AltitudeReference, GeoPosition
 
-# Affiliation unknown ("u"): INUS does not know friend from foe. Ground unit / ground vehicle / sea surface.
-TYPES: dict[ObjectClass, str] = {
-    ObjectClass.PERSON: "a-u-G-U-C-I",
-    ObjectClass.VEHICLE: "a-u-G-E-V",
-    ObjectClass.VESSEL: "a-u-S",
-    ObjectClass.UNKNOWN: "a-u-G",
-}
-HOW = "m-g"
 UNKNOWN = "9999999.0"
-"""CoT's value for a quantity that is not known."""
+"""CoT's value for a quantity that is not known (hae, ce, le)."""
+MAX_CALLSIGN = 64
 
 
 def cot_time(t: datetime) -> str:
@@ -26,32 +20,77 @@ def cot_time(t: datetime) -> str:
     return u.strftime("%Y-%m-%dT%H:%M:%S.") + f"{u.microsecond // 1000:03d}Z"
 
 
-def event_xml(event: ObjectEvent, *, uid_prefix: str, stale_s: float) -> bytes:
-    """One object event as a CoT event; an ended event is stale at once, so clients drop it."""
-    now = event.last_seen
-    stale = now if event.phase is EventPhase.END else now + timedelta(seconds=stale_s)
+def height_above_ellipsoid(position: GeoPosition) -> float | None:
+    """The position's height above the WGS84 ellipsoid, or None when it is measured from something else."""
+    return position.alt_m if position.alt_ref is AltitudeReference.ELLIPSOID else None
+
+
+def course_speed(north_mps: float, east_mps: float) -> tuple[float, float]:
+    """Course over ground (deg from true north, clockwise) and speed (m/s) of a horizontal velocity."""
+    return math.degrees(math.atan2(east_mps, north_mps)) % 360.0, math.hypot(north_mps, east_mps)
+
+
+@dataclass(frozen=True, slots=True)
+class Motion:
+    """Course over ground and speed: CoT's ``detail/track``."""
+
+    course_deg: float
+    speed_mps: float
+
+
+@dataclass(frozen=True, slots=True)
+class Cot:
+    """One CoT item: identity, times, point with its errors, and the details TAK shows."""
+
+    uid: str
+    type: str
+    how: str
+    time: datetime
+    start: datetime
+    stale: datetime
+    lat: float
+    lon: float
+    hae: float | None
+    ce: float | None
+    le: float | None
+    callsign: str
+    remarks: str
+    motion: Motion | None = None
+    video_url: str | None = None
+    extra: tuple[tuple[str, tuple[tuple[str, str], ...]], ...] = field(default=())
+    """Further ``detail`` children as (tag, ((attribute, value), ...))."""
+
+
+@dataclass(frozen=True, slots=True)
+class Outgoing:
+    """A CoT item and whether it must go out inside its uid's rate-limit interval (a change TAK must see)."""
+
+    cot: Cot
+    force: bool = False
+
+
+def _number(value: float | None, digits: int) -> str:
+    return UNKNOWN if value is None else f"{value:.{digits}f}"
+
+
+def to_xml(cot: Cot) -> bytes:
+    """The CoT 2.0 ``event`` document (UTF-8, with an XML declaration); stale is never before start."""
+    stale = max(cot.stale, cot.start)
     root = ET.Element(
-        "event",
-        version="2.0",
-        uid=f"{uid_prefix}-{event.event_id}",
-        type=TYPES[event.label],
-        how=HOW,
-        time=cot_time(event.timestamp),
-        start=cot_time(now),
-        stale=cot_time(stale),
-    )
-    above_ellipsoid = event.position.alt_ref is AltitudeReference.ELLIPSOID
+        "event", version="2.0", uid=cot.uid, type=cot.type, how=cot.how,
+        time=cot_time(cot.time), start=cot_time(cot.start), stale=cot_time(stale),
+    )  # fmt: skip
     ET.SubElement(
-        root, "point", lat=f"{event.position.lat:.7f}", lon=f"{event.position.lon:.7f}",
-        hae=f"{event.position.alt_m:.1f}" if above_ellipsoid else UNKNOWN, ce=f"{event.ce90_m:.1f}",
-        le=f"{event.le90_m:.1f}",
+        root, "point", lat=f"{cot.lat:.7f}", lon=f"{cot.lon:.7f}", hae=_number(cot.hae, 1),
+        ce=_number(cot.ce, 1), le=_number(cot.le, 1),
     )  # fmt: skip
     detail = ET.SubElement(root, "detail")
-    if event.speed_mps is not None:
-        course = event.heading_deg if event.heading_deg is not None else 0.0
-        ET.SubElement(detail, "track", course=f"{course:.1f}", speed=f"{event.speed_mps:.2f}")
-    ET.SubElement(detail, "contact", callsign=f"{event.label.value} {event.object_id}"[:64])
-    remarks = ET.SubElement(detail, "remarks")
-    cameras = ", ".join(f"{s.asset}/{s.camera}" for s in event.sightings)
-    remarks.text = f"{event.phase.value}; best score {event.best_score:.2f}; seen by {cameras}"
+    if cot.motion is not None:
+        ET.SubElement(detail, "track", course=f"{cot.motion.course_deg:.1f}", speed=f"{cot.motion.speed_mps:.2f}")
+    ET.SubElement(detail, "contact", callsign=cot.callsign[:MAX_CALLSIGN])
+    if cot.video_url is not None:
+        ET.SubElement(detail, "__video", url=cot.video_url)
+    for tag, attributes in cot.extra:
+        ET.SubElement(detail, tag, dict(attributes))
+    ET.SubElement(detail, "remarks").text = cot.remarks
     return ET.tostring(root, encoding="utf-8", xml_declaration=True)

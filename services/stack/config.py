@@ -8,8 +8,10 @@ from pathlib import Path
 from typing import Any, Literal
 
 import yaml
-from pydantic import BaseModel, ConfigDict, Field, model_validator
+from pydantic import AliasChoices, BaseModel, ConfigDict, Field, field_validator, model_validator
 from pydantic_settings import BaseSettings, SettingsConfigDict
+
+from services.events.config import check_tak_url
 
 DEFAULT_SERVICES = ("ingest", "detection", "tracking", "localization", "usv_fusion", "backend")
 SIMULATED_ASSETS = {
@@ -79,6 +81,14 @@ def default_children() -> list[ChildConfig]:
     return [prepare, *services, *assets]
 
 
+EVENTS_CHILD = "events"
+
+
+def events_child(tak_url: str) -> ChildConfig:
+    """The Cursor-on-Target bridge (``python -m services.events``), sending to ``tak_url``."""
+    return ChildConfig(name=EVENTS_CHILD, env={"INUS_EVENTS_TAK_URL": tak_url})
+
+
 class StackSettings(BaseSettings):
     """What the stack starts and how it supervises it."""
 
@@ -110,6 +120,18 @@ class StackSettings(BaseSettings):
     availability_grace_s: float = Field(
         default=30.0, gt=0, title="How long a child may run before it must report online"
     )
+    tak_url: str | None = Field(
+        default=None,
+        validation_alias=AliasChoices("INUS_STACK_TAK_URL", "INUS_EVENTS_TAK_URL"),
+        title="Also run the Cursor-on-Target bridge (child events), sending to this TAK endpoint",
+    )
+
+    @field_validator("tak_url", mode="before")
+    @classmethod
+    def _tak_url(cls, value: Any) -> Any:
+        if isinstance(value, str):
+            return check_tak_url(value) if value else None
+        return value
 
     @model_validator(mode="after")
     def _check(self) -> StackSettings:
@@ -118,6 +140,8 @@ class StackSettings(BaseSettings):
             raise ValueError(f"child names must be unique: {names}")
         if self.backoff_max_s < self.backoff_initial_s:
             raise ValueError("backoff_max_s must be >= backoff_initial_s")
+        if self.tak_url is not None and EVENTS_CHILD not in names:
+            self.children.append(events_child(self.tak_url))
         return self
 
 

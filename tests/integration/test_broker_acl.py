@@ -159,6 +159,36 @@ def test_readonly_consumer_reads_products_but_not_raw_frames_or_scans(
     assert topics.lidar_scans(uav, "lidar0") not in seen
 
 
+def test_bridge_reads_what_it_forwards_and_publishes_only_its_presence(
+    mqtt_broker: SecuredBroker, connect: Connect
+) -> None:
+    bridge = connect(mqtt_broker.users["events"])
+    assert bridge.subscribe(Filters.ALL) == GRANTED_QOS1  # granted; each delivery is checked against the read rules
+    uav = mqtt_broker.assets[0].username
+    asset = connect(mqtt_broker.assets[0])
+    assert asset.publish(topics.frames(uav, "cam0")) == SUCCESS
+    assert asset.publish(topics.telemetry(uav)) == SUCCESS
+    worker = connect(mqtt_broker.services["localization"])
+    assert worker.publish(topics.detections(uav, "cam0")) == SUCCESS
+    assert worker.publish(topics.obstacles("harbour")) == SUCCESS
+    localized = topics.localized(uav, "cam0")
+    assert worker.publish(localized) == SUCCESS
+    seen = [m.topic for m in bridge.until(localized)]
+    assert topics.telemetry(uav) in seen and topics.obstacles("harbour") in seen
+    assert topics.frames(uav, "cam0") not in seen and topics.detections(uav, "cam0") not in seen
+    for topic in (
+        localized,
+        topics.telemetry(uav),
+        topics.object_events(uav, "cam0"),
+        topics.command(uav, "cam0", CommandKind.POINT),
+        topics.service_availability("backend", "main"),
+        topics.dead_letter("backend"),
+    ):
+        assert bridge.publish(topic) == NOT_AUTHORIZED, topic
+    assert bridge.publish(topics.service_availability("events", "acl")) == SUCCESS
+    assert bridge.publish(topics.dead_letter("events")) == SUCCESS
+
+
 def test_service_does_its_job_over_a_shared_subscription(mqtt_broker: SecuredBroker, connect: Connect) -> None:
     uav = mqtt_broker.assets[0].username
     worker = connect(mqtt_broker.services["detection"])

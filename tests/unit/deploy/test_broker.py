@@ -20,7 +20,7 @@ from broker.accounts import (
     weakness,
 )
 from broker.conf import DEVELOPMENT_CONF, PRODUCTION_CONF, listener_ports, render
-from broker.make_acl import RULES, Access, Rule, acl_text, level_filter
+from broker.make_acl import RULES, Access, Rule, acl_text, level_filter, settings_users
 from broker.make_passwd import hash_password, password_file_text, verify_password
 from broker.prepare import prepare
 from shared.contracts import topics
@@ -35,7 +35,11 @@ MOSQUITTO_PASSWD_LINE = (
 
 
 def _settings(
-    asset_users: str = "", service_users: str = "", backend_users: str = "", readonly_users: str = ""
+    asset_users: str = "",
+    service_users: str = "",
+    backend_users: str = "",
+    readonly_users: str = "",
+    bridge_users: str = "",
 ) -> AccountSettings:
     return AccountSettings.model_validate(
         {
@@ -43,6 +47,7 @@ def _settings(
             "service_users": service_users,
             "backend_users": backend_users,
             "readonly_users": readonly_users,
+            "bridge_users": bridge_users,
         }
     )
 
@@ -231,6 +236,7 @@ WRITES = {
         TopicKind.ALERTS,
     },
     Role.READONLY: set(),
+    Role.BRIDGE: {TopicKind.SERVICE_AVAILABILITY, TopicKind.DEAD_LETTER},
 }
 READS = {
     Role.ASSET: {TopicKind.COMMAND},
@@ -249,17 +255,32 @@ READS = {
     },
     Role.BACKEND: set(TopicKind),
     Role.READONLY: set(TopicKind) - {TopicKind.FRAMES, TopicKind.LIDAR_SCANS},
+    Role.BRIDGE: {
+        TopicKind.OBJECT_EVENTS,
+        TopicKind.LOCALIZED,
+        TopicKind.OBSTACLES,
+        TopicKind.ASSET_STATUS,
+        TopicKind.TELEMETRY,
+        TopicKind.SERVICE_AVAILABILITY,
+    },
 }
 
 
 @pytest.mark.parametrize("role", list(Role))
 def test_acl_matrix_per_role(role: Role) -> None:
-    user = {Role.ASSET: "uav1", Role.SERVICE: "detection", Role.BACKEND: "backend", Role.READONLY: "ro"}[role]
+    user = {
+        Role.ASSET: "uav1",
+        Role.SERVICE: "detection",
+        Role.BACKEND: "backend",
+        Role.READONLY: "ro",
+        Role.BRIDGE: "events",
+    }[role]
     rules = RULES[role](user)
     for kind in TopicKind:
         topic = _example(kind, asset="uav1")
-        if kind in (TopicKind.SERVICE_AVAILABILITY, TopicKind.DEAD_LETTER, TopicKind.ALERTS) and role is Role.BACKEND:
-            topic = topic.replace("detection", "backend")
+        own = (TopicKind.SERVICE_AVAILABILITY, TopicKind.DEAD_LETTER, TopicKind.ALERTS)
+        if kind in own and role in (Role.BACKEND, Role.BRIDGE):
+            topic = topic.replace("detection", user)
         assert _allowed(rules, topic, Access.WRITE) == (kind in WRITES[role]), (role, kind, "write")
         assert _allowed(rules, topic, Access.READ) == (kind in READS[role]), (role, kind, "read")
 
@@ -278,6 +299,16 @@ def test_services_speak_only_for_themselves() -> None:
     assert not _allowed(rules, topics.dead_letter("detection"), Access.WRITE)
     for kind in CommandKind:
         assert not _allowed(rules, topics.command("uav1", "cam0", kind), Access.WRITE)
+
+
+def test_bridge_reads_what_it_forwards_and_speaks_only_for_itself() -> None:
+    rules = RULES[Role.BRIDGE]("events")
+    assert _allowed(rules, topics.service_availability("events", "0"), Access.WRITE)
+    assert not _allowed(rules, topics.service_availability("backend", "0"), Access.WRITE)
+    assert not _allowed(rules, topics.localized("uav1", "rgb"), Access.WRITE)
+    assert not _allowed(rules, topics.frames("uav1", "rgb"), Access.READ)
+    assert AccountSettings().bridge_users == ["events"]
+    assert ("events", Role.BRIDGE) in settings_users(AccountSettings())
 
 
 def test_acl_file_has_an_anonymous_uptime_line_then_a_block_per_user() -> None:

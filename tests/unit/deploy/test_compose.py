@@ -11,12 +11,14 @@ import pytest
 import yaml
 
 from broker.accounts import AccountSettings
+from services.events.config import EventsSettings
 
 ROOT = Path(__file__).resolve().parents[3]
 COMPOSE = ROOT / "docker-compose.yml"
 ENV_EXAMPLE = ROOT / ".env.example"
 PYTHON_SERVICES = ("ingest", "detection", "tracking", "localization", "usv_fusion", "backend")
 SIM_SERVICES = ("sim-uav1", "sim-mast1", "sim-harbour")
+TAK_SERVICES = ("events",)
 _VAR = re.compile(r"\$\{([A-Za-z_][A-Za-z0-9_]*)(?:(:?[-?+])([^}]*))?\}")
 
 
@@ -152,9 +154,10 @@ def test_each_service_logs_in_as_an_account_of_the_broker() -> None:
         backend_users=documented["INUS_BROKER_BACKEND_USERS"],
         asset_users=documented["INUS_BROKER_ASSET_USERS"],
         readonly_users=documented["INUS_BROKER_READONLY_USERS"],
+        bridge_users=documented["INUS_BROKER_BRIDGE_USERS"],
     )
     accounts = {name for names in settings.by_role().values() for name in names}
-    for name in PYTHON_SERVICES:
+    for name in (*PYTHON_SERVICES, *TAK_SERVICES):
         env = _services()[name]["environment"]
         user = env["INUS_MQTT_USERNAME"]
         assert user in accounts, f"{name} logs in as {user}, which .env.example does not create"
@@ -203,6 +206,20 @@ def test_sim_is_a_profile_and_the_core_is_not() -> None:
         assert _dockerfile(services[name]).name == "sim.Dockerfile"
         assert services[name]["healthcheck"]["test"][:5] == ["CMD", "python", "-m", "services.stack.probe", "--asset"]
     assert all("profiles" not in services[name] for name in PYTHON_SERVICES)
+
+
+def test_the_cot_bridge_is_the_tak_profile_with_its_own_image_and_bridge_account() -> None:
+    service = _services()["events"]
+    assert service["profiles"] == ["tak"]
+    assert service["command"] == ["python", "-m", "services.events"]
+    assert _dockerfile(service).name == "events.Dockerfile"
+    env = service["environment"]
+    bridges = AccountSettings(bridge_users=_env_example()["INUS_BROKER_BRIDGE_USERS"]).bridge_users
+    assert env["INUS_MQTT_USERNAME"] in bridges
+    resolved = {key: _interpolate(str(value), {}) for key, value in env.items() if key.startswith("INUS_EVENTS_")}
+    assert resolved == {"INUS_EVENTS_TAK_URL": "udp://239.2.3.1:6969", "INUS_EVENTS_VIDEO_BASE_URL": ""}
+    settings = EventsSettings.model_validate({k.removeprefix("INUS_EVENTS_").lower(): v for k, v in resolved.items()})
+    assert settings.video_base_url is None, "an empty .env value means each camera's own WHEP URL"
 
 
 def test_volumes_persist_database_and_broker() -> None:

@@ -17,8 +17,10 @@ import pytest
 import yaml
 from pydantic_settings import BaseSettings
 
+from broker.accounts import AccountSettings
 from services.backend.config import BackendSettings
 from services.detection.config import DetectionSettings
+from services.events.config import EventsSettings
 from services.ingest.assets_loader import load_assets
 from services.ingest.config import IngestSettings
 from services.localization.config import LocalizationSettings
@@ -55,6 +57,7 @@ SETTINGS: dict[str, type[BaseSettings]] = {
     "INUS_TRACKING_": TrackingSettings,
     "INUS_INGEST_": IngestSettings,
     "INUS_USV_FUSION_": FusionSettings,
+    "INUS_EVENTS_": EventsSettings,
     "INUS_MQTT_": BusSettings,
 }
 """Environment prefix -> the settings class that reads it (extra='forbid' is not applied to environment
@@ -552,3 +555,15 @@ def test_workers_drop_their_session_and_record_keepers_resume_it() -> None:
                 assert workload["kind"] == "Deployment" and env["INUS_MQTT_SESSION_EXPIRY_S"] == "0"
             if python_module(container) == "services.backend":
                 assert workload["kind"] == "StatefulSet" and int(env["INUS_MQTT_SESSION_EXPIRY_S"]) > 0
+
+
+def test_the_cot_bridge_is_one_replica_per_tak_endpoint_logged_in_as_a_bridge(monkeypatch: pytest.MonkeyPatch) -> None:
+    deployment = one("Deployment", "events")
+    assert deployment["spec"]["replicas"] == 1 and deployment["spec"]["strategy"]["type"] == "Recreate"
+    container = deployment["spec"]["template"]["spec"]["containers"][0]
+    env = resolved_env(container)
+    assert env["INUS_MQTT_USERNAME"] in AccountSettings().bridge_users
+    for key, value in env.items():
+        monkeypatch.setenv(key, value)
+    assert EventsSettings().tak_url == config_values()["inus-platform"]["TAK_URL"]
+    assert not container.get("ports"), "the bridge sends to TAK and accepts no connections"

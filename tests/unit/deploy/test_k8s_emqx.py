@@ -94,7 +94,9 @@ def test_main_writes_both_files_from_the_env_example_once_passwords_are_set(tmp_
     assert main(["--env-file", str(env_file), "--out", str(tmp_path / "out")]) == 0
     rows = list(csv.DictReader(io.StringIO((tmp_path / "out" / USERS_NAME).read_text(encoding="utf-8"))))
     env = read_env_file(env_file)
-    expected = set(env["INUS_BROKER_SERVICE_USERS"].split(",")) | {"backend", "consumer"}
+    roles = ("SERVICE", "BACKEND", "READONLY", "BRIDGE")
+    expected = {name for role in roles for name in env[f"INUS_BROKER_{role}_USERS"].split(",")}
+    assert {"backend", "consumer", "events"} <= expected
     assert {row["user_id"] for row in rows} == expected
     assert all(row["password"] == env[f"INUS_BROKER_PASSWORD_{row['user_id'].upper()}"] for row in rows)
     assert (tmp_path / "out" / USERS_NAME).stat().st_mode & 0o077 == 0

@@ -11,7 +11,14 @@ import paho.mqtt.client as mqtt
 import pytest
 from pydantic import ValidationError
 
-from services.stack.config import DEFAULT_SERVICES, SIMULATED_ASSETS, ChildConfig, StackSettings, load_settings
+from services.stack.config import (
+    DEFAULT_SERVICES,
+    EVENTS_CHILD,
+    SIMULATED_ASSETS,
+    ChildConfig,
+    StackSettings,
+    load_settings,
+)
 from services.stack.health import AvailabilityWatcher, HealthMonitor
 from services.stack.logs import PrefixedPrinter
 from services.stack.stack import _redact, missing_main
@@ -20,13 +27,35 @@ from shared.contracts import topics
 from shared.contracts.assets import Availability, ServiceAvailability
 
 
-def test_default_children_are_every_service_and_the_simulated_assets() -> None:
+def _no_tak(monkeypatch: pytest.MonkeyPatch) -> None:
+    for name in ("INUS_STACK_TAK_URL", "INUS_EVENTS_TAK_URL"):
+        monkeypatch.delenv(name, raising=False)
+
+
+def test_default_children_are_every_service_and_the_simulated_assets(monkeypatch: pytest.MonkeyPatch) -> None:
+    _no_tak(monkeypatch)
     settings = StackSettings(mqtt_url=None, mongo_uri=None)
     assert [c.name for c in settings.children] == ["sim-prepare", *DEFAULT_SERVICES, *SIMULATED_ASSETS]
     assert {"ingest", "detection", "tracking", "localization", "usv_fusion", "backend"} == set(DEFAULT_SERVICES)
     assert settings.children[0].oneshot and not settings.children[1].oneshot
     for child in [settings.children[0], *settings.children[1 + len(DEFAULT_SERVICES) :]]:
         assert child.command is not None and child.command[1:3] == ["-m", "services.sim"]
+
+
+@pytest.mark.parametrize("variable", ["INUS_STACK_TAK_URL", "INUS_EVENTS_TAK_URL"])
+def test_a_tak_url_adds_the_cot_bridge_child(monkeypatch: pytest.MonkeyPatch, variable: str) -> None:
+    _no_tak(monkeypatch)
+    monkeypatch.setenv(variable, "udp://127.0.0.1:4242")
+    settings = StackSettings()
+    assert [c.name for c in settings.children][-1] == EVENTS_CHILD
+    assert settings.children[-1].env == {"INUS_EVENTS_TAK_URL": "udp://127.0.0.1:4242"}
+    assert missing_main("services.events") is None
+    given = StackSettings(children=[ChildConfig(name="events", env={"INUS_EVENTS_TAK_URL": "tcp://tak:8087"})])
+    assert [c.env for c in given.children] == [{"INUS_EVENTS_TAK_URL": "tcp://tak:8087"}], "a configured one is kept"
+    monkeypatch.setenv(variable, "")
+    assert EVENTS_CHILD not in [c.name for c in StackSettings().children], "empty: no bridge"
+    with pytest.raises(ValidationError, match="tak_url"):
+        StackSettings(tak_url="http://tak:8080")
 
 
 def test_config_file_and_environment(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:

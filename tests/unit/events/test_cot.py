@@ -1,60 +1,89 @@
-"""Cursor-on-Target XML: well formed, type codes per class, ce/le from CE90/LE90, stale times, motion."""
+"""Cursor-on-Target XML of object events: well formed, type codes per class, ce/le, stale times, motion, video."""
 
 from __future__ import annotations
 
-import xml.etree.ElementTree as ET
-from datetime import datetime, timedelta
+from datetime import UTC, datetime, timedelta
 
 import pytest
 
-from services.events.config import EventsSettings
-from services.events.cot import TYPES, event_xml
+from services.events.codes import OBJECT_FUNCTIONS
+from services.events.config import EventsSettings, Source, check_tak_url
+from services.events.cot import UNKNOWN, Cot, cot_time, course_speed, to_xml
+from services.events.objects import event_cot
 from shared.contracts.common import AltitudeReference, ObjectClass
 from shared.contracts.events import EventPhase, ObjectEvent
 from shared.contracts.examples import EXAMPLES
 from shared.contracts.topics import TopicKind
+from tests.unit.events.cot_schema import parse_cot
 
 EVENT = ObjectEvent.model_validate(EXAMPLES[TopicKind.OBJECT_EVENTS].model_dump())
-
-
-def parse_time(text: str) -> datetime:
-    return datetime.fromisoformat(text.replace("Z", "+00:00"))
+SETTINGS = EventsSettings(stale_s=30)
+VIDEO = "http://video.example:8889/whep/uav1/rgb"
 
 
 def test_running_event_is_a_well_formed_cot_event() -> None:
-    root = ET.fromstring(event_xml(EVENT, uid_prefix="INUS", stale_s=30))
-    assert root.tag == "event" and root.get("version") == "2.0" and root.get("how") == "m-g"
-    assert root.get("uid") == f"INUS-{EVENT.event_id}" and root.get("type") == "a-u-G-U-C-I"
-    start, stale = parse_time(root.get("start", "")), parse_time(root.get("stale", ""))
-    assert start == EVENT.last_seen and stale - start == timedelta(seconds=30)
-    point = root.find("point")
-    assert point is not None
-    assert float(point.get("lat", "nan")) == pytest.approx(EVENT.position.lat, abs=1e-7)
-    assert float(point.get("lon", "nan")) == pytest.approx(EVENT.position.lon, abs=1e-7)
-    assert float(point.get("ce", "nan")) == pytest.approx(EVENT.ce90_m, abs=0.05)
-    assert float(point.get("le", "nan")) == pytest.approx(EVENT.le90_m, abs=0.05)
-    track = root.find("detail/track")
-    assert track is not None and float(track.get("speed", "0")) == pytest.approx(1.4)
-    assert float(track.get("course", "0")) == pytest.approx(212.0)
+    cot = parse_cot(to_xml(event_cot(EVENT, SETTINGS, VIDEO).cot))
+    assert cot.root.get("how") == "m-g"
+    assert cot.uid == f"INUS-{EVENT.event_id}" and cot.type == "a-u-G-U-C-I"
+    assert cot.start == EVENT.last_seen and cot.stale - cot.start == timedelta(seconds=30)
+    assert cot.time == EVENT.timestamp
+    assert cot.lat == pytest.approx(EVENT.position.lat, abs=1e-7)
+    assert cot.lon == pytest.approx(EVENT.position.lon, abs=1e-7)
+    assert cot.hae == pytest.approx(EVENT.position.alt_m, abs=0.05)
+    assert cot.ce == pytest.approx(EVENT.ce90_m, abs=0.05) and cot.le == pytest.approx(EVENT.le90_m, abs=0.05)
+    assert cot.speed == pytest.approx(1.4) and cot.course == pytest.approx(212.0)
+    assert cot.video_url == VIDEO and cot.callsign == "person t17"
 
 
 @pytest.mark.parametrize("label", list(ObjectClass))
-def test_type_code_per_class_with_unknown_affiliation(label: ObjectClass) -> None:
-    root = ET.fromstring(event_xml(EVENT.model_copy(update={"label": label}), uid_prefix="X", stale_s=5))
-    assert root.get("type") == TYPES[label] and root.get("type", "").startswith("a-u-")
+def test_type_code_per_class_with_unknown_affiliation_by_default(label: ObjectClass) -> None:
+    cot = parse_cot(to_xml(event_cot(EVENT.model_copy(update={"label": label}), SETTINGS, None).cot))
+    assert cot.type == f"a-u-{OBJECT_FUNCTIONS[label]}"
+    hostile = EventsSettings(affiliation="h")
+    assert parse_cot(to_xml(event_cot(EVENT, hostile, None).cot)).type == "a-h-G-U-C-I"
 
 
-def test_ended_event_is_stale_at_once_and_motion_is_optional() -> None:
+def test_ended_event_is_stale_at_once_forced_and_motion_is_optional() -> None:
     ended = EVENT.model_copy(update={"phase": EventPhase.END, "speed_mps": None, "heading_deg": None})
-    root = ET.fromstring(event_xml(ended, uid_prefix="INUS", stale_s=30))
-    assert root.get("stale") == root.get("start")
-    assert root.find("detail/track") is None
+    item = event_cot(ended, SETTINGS, None)
+    cot = parse_cot(to_xml(item.cot))
+    assert item.force and cot.stale == cot.start
+    assert cot.speed is None and cot.detail("track") is None and cot.detail("__video") is None
+    assert not event_cot(EVENT, SETTINGS, None).force
+
+
+def test_height_is_unknown_unless_above_the_ellipsoid() -> None:
     msl = EVENT.model_copy(update={"position": EVENT.position.model_copy(update={"alt_ref": AltitudeReference.MSL})})
-    point = ET.fromstring(event_xml(msl, uid_prefix="INUS", stale_s=30)).find("point")
-    assert point is not None and point.get("hae") == "9999999.0"  # not a height above the ellipsoid: unknown
+    point = parse_cot(to_xml(event_cot(msl, SETTINGS, None).cot)).root.find("point")
+    assert point is not None and point.get("hae") == UNKNOWN
 
 
-def test_settings_refuse_other_schemes() -> None:
+def test_stale_is_never_before_start_and_times_are_utc_milliseconds() -> None:
+    t = datetime(2026, 1, 2, 3, 4, 5, 678_900, tzinfo=UTC)
+    assert cot_time(t) == "2026-01-02T03:04:05.678Z"
+    cot = Cot("u", "a-u-G", "m-g", t, t, t - timedelta(seconds=5), 1.0, 2.0, None, None, None, "c", "r")
+    parsed = parse_cot(to_xml(cot))
+    assert parsed.stale == parsed.start and parsed.ce == float(UNKNOWN)
+
+
+@pytest.mark.parametrize(
+    ("north", "east", "course", "speed"), [(1, 0, 0, 1), (0, 2, 90, 2), (-3, 0, 180, 3), (-1, -1, 225, 2**0.5)]
+)
+def test_course_over_ground_from_a_velocity(north: float, east: float, course: float, speed: float) -> None:
+    got_course, got_speed = course_speed(north, east)
+    assert got_course == pytest.approx(course) and got_speed == pytest.approx(speed)
+
+
+def test_settings_refuse_other_schemes_and_parse_sources() -> None:
     assert EventsSettings(tak_url="tcp://127.0.0.1:8087").tak_url.startswith("tcp")
     with pytest.raises(ValueError, match="tak_url"):
         EventsSettings(tak_url="http://127.0.0.1:8087")
+    with pytest.raises(ValueError, match="tak_url"):
+        check_tak_url("udp://host-without-port")
+    assert EventsSettings(sources="events, assets").sources == [Source.EVENTS, Source.ASSETS]
+    assert EventsSettings().sources == list(Source)
+    assert EventsSettings(video_base_url="https://tak.example/").video_base_url == "https://tak.example"
+    with pytest.raises(ValueError):
+        EventsSettings(sources="events,radar")
+    with pytest.raises(ValueError):
+        EventsSettings(affiliation="x")
