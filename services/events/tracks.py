@@ -9,13 +9,9 @@ from services.events.config import EventsSettings
 from services.events.cot import Cot, Motion, Outgoing, height_above_ellipsoid
 from shared.contracts.localization import FixSource, LocalizedObject
 
-UNTRACKED_MARK = ":"
-"""Localization names an untracked detection ``{detections id}:{index}``; track ids never hold a colon."""
-
-
 def is_tracked(fix: LocalizedObject) -> bool:
     """Whether the fix belongs to a track (a stable object id), not to one frame's untracked detection."""
-    return fix.source is FixSource.TRACK or UNTRACKED_MARK not in fix.object_id
+    return fix.tracked or fix.source is FixSource.TRACK
 
 
 def track_uid(prefix: str, fix: LocalizedObject) -> str:

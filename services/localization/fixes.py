@@ -161,6 +161,7 @@ class FixBuilder:
                     id=output_id(input_id, target.index),
                     source=source,
                     object_id=target.object_id,
+                    tracked=target.track is not None,
                     asset=frame.asset,
                     camera=frame.camera,
                     frame_seq=frame.seq,

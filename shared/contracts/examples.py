@@ -138,6 +138,7 @@ EXAMPLES: dict[TopicKind, Message] = {
         **_ids("localized"),
         source=FixSource.DETECTION,
         object_id="t17",
+        tracked=True,
         asset=ASSET,
         camera=CAMERA,
         frame_seq=1042,

@@ -32,6 +32,9 @@ class LocalizedObject(Message):
 
     source: FixSource = Field(title="Detection or single-object track")
     object_id: str = Field(min_length=1, max_length=128, title="Track id, or the detection's own id")
+    tracked: bool = Field(
+        default=False, title="object_id is a track id that stays the same from frame to frame (else one detection's)"
+    )
     asset: str = Field(min_length=1, max_length=64, title="Asset that saw it")
     camera: str = Field(min_length=1, max_length=64, title="Camera that saw it")
     frame_seq: int = Field(ge=0, title="Frame sequence number")

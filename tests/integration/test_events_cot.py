@@ -109,7 +109,7 @@ def wait_until(predicate: Callable[[], Any], timeout: float = 15.0) -> Any:
 
 def fix(i: int, *, asset: str, camera: str, object_id: str, source: FixSource = FixSource.DETECTION) -> LocalizedObject:
     return LocalizedObject(
-        source=source, object_id=object_id, asset=asset, camera=camera, frame_seq=i,
+        source=source, object_id=object_id, tracked=True, asset=asset, camera=camera, frame_seq=i,
         capture_time=T0 + timedelta(seconds=i * 0.2), label=ObjectClass.VEHICLE, score=0.8,
         box=BBox(x1=1, y1=1, x2=9, y2=9), position=GeoPosition(lat=LAT0, lon=LON0 + i * 2e-5, alt_m=31.0),
         utm=UtmPosition(zone=34, hemisphere="N", easting=7e5, northing=4.2e6, epsg=32634),

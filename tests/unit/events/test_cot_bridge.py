@@ -103,7 +103,7 @@ def test_per_frame_fixes_are_limited_per_uid_and_the_last_one_follows() -> None:
     clock.t += 5.0
     cot.flush()
     assert len(sender.got) == 3, "nothing held twice"
-    untracked = fix.model_copy(update={"object_id": "abc:0"})
+    untracked = fix.model_copy(update={"object_id": "abc:0", "tracked": False})
     cot.handle(delivery(untracked, topic))
     assert len(sender.got) == 3, "an untracked detection's fix is not a track"
 

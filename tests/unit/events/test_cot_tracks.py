@@ -39,8 +39,8 @@ def test_uid_is_stable_along_a_track_and_differs_between_tracks_and_sources() ->
 
 def test_only_fixes_of_tracks_are_sent() -> None:
     assert is_tracked(FIX)
-    assert is_tracked(FIX.model_copy(update={"source": FixSource.TRACK, "object_id": "3f2a"}))
-    assert not is_tracked(FIX.model_copy(update={"object_id": "0123456789abcdef0123456789abcdef:4"}))
+    assert is_tracked(FIX.model_copy(update={"source": FixSource.TRACK, "object_id": "3f2a", "tracked": False}))
+    assert not is_tracked(FIX.model_copy(update={"object_id": "0123456789abcdef0123456789abcdef:4", "tracked": False}))
 
 
 def test_unknown_motion_sends_no_track_and_the_class_picks_the_type() -> None:

@@ -127,6 +127,7 @@ def test_ids_are_stable_per_input_and_index(tmp_path: Path) -> None:
     assert [o.id for o in first] == [o.id for o in again]
     assert len({o.id for o in first}) == 3
     assert [o.object_id for o in first] == ["det-42:0", "t7", "det-42:2"]
+    assert [o.tracked for o in first] == [False, True, False]
     assert all(o.source is FixSource.DETECTION for o in first)
     other = service.handle("t", b.detections(b.frame_ref(p), boxes, message_id="det-43"))
     assert not {o.id for o in other} & {o.id for o in first}
@@ -236,6 +237,7 @@ def test_track_updates_are_localized_by_track_id(tmp_path: Path) -> None:
     [obj] = service.handle("t", update(TrackState.TRACKING))
     assert isinstance(obj, LocalizedObject)
     assert (obj.source, obj.object_id, obj.label, obj.score) == (FixSource.TRACK, "s3", ObjectClass.VEHICLE, 1.0)
+    assert obj.tracked
     assert len(service.motion) == 1
     assert service.handle("t", update(TrackState.LOST, box=False)) == []
     assert service.handle("t", update(TrackState.STOPPED, box=False)) == []
