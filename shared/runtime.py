@@ -1,11 +1,18 @@
-"""What every service's entry point does the same way: log format, and stopping on SIGINT/SIGTERM."""
+"""What every service's entry point does the same way: log format, settings errors, stopping on SIGINT/SIGTERM."""
 
 from __future__ import annotations
 
 import logging
 import signal
+import sys
 import threading
+from collections.abc import Callable
 from types import FrameType
+from typing import TypeVar
+
+from pydantic import ValidationError
+
+T = TypeVar("T")
 
 LOG_FORMAT = "%(asctime)s %(levelname)s %(name)s: %(message)s"
 
@@ -26,3 +33,12 @@ def stop_on_signals(logger: logging.Logger) -> threading.Event:
     signal.signal(signal.SIGINT, on_signal)
     signal.signal(signal.SIGTERM, on_signal)
     return stop
+
+
+def settings_or_exit(name: str, load: Callable[[], T]) -> T:
+    """``load()``; on a validation error (production mode refusing a default secret, say) print it and exit 1."""
+    try:
+        return load()
+    except ValidationError as exc:
+        print(f"{name} config error: {exc}", file=sys.stderr)
+        raise SystemExit(1) from None

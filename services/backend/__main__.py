@@ -17,6 +17,7 @@ from services.backend.config import BackendSettings
 from services.backend.http.openapi import document
 from services.backend.server import HttpServer
 from services.backend.service import Backend
+from shared.bus import BusSettings
 from shared.runtime import configure_logging
 
 logger = logging.getLogger("services.backend")
@@ -37,10 +38,11 @@ def main(argv: list[str] | None = None) -> int:
     configure_logging()
     try:
         settings = BackendSettings()
+        bus_settings = BusSettings()
     except ValidationError as exc:
         print(f"invalid back-end configuration:\n{exc}", file=sys.stderr)
         return 2
-    backend = Backend(settings)
+    backend = Backend(settings, bus_settings)
     signal.signal(signal.SIGTERM, _terminate)
     try:
         with contextlib.suppress(KeyboardInterrupt):

@@ -3,12 +3,13 @@
 from __future__ import annotations
 
 from pathlib import Path
-from typing import Literal
+from typing import ClassVar, Literal
 
-from pydantic import Field, SecretStr, field_validator, model_validator
-from pydantic_settings import BaseSettings, SettingsConfigDict
+from pydantic import AliasChoices, Field, SecretStr, field_validator, model_validator
+from pydantic_settings import SettingsConfigDict
 
 from services.backend.security.passwords import weakness
+from shared.settings import PlatformSettings, uri_credentials_problem
 
 REPO_ROOT = Path(__file__).resolve().parents[2]
 
@@ -32,13 +33,16 @@ DEFAULT_RETENTION_S: dict[str, int] = {
 }
 
 
-class BackendSettings(BaseSettings):
+class BackendSettings(PlatformSettings):
     """Everything the back end can be told; every field is documented by its title."""
 
     model_config = SettingsConfigDict(env_prefix="INUS_BACKEND_", extra="forbid", populate_by_name=True)
+    secret_fields: ClassVar[frozenset[str]] = frozenset({"admin_password", "mongo_uri"})
 
     mode: Literal["development", "production"] = Field(
-        default="development", title="production refuses weak secrets and the development HTTP server"
+        default="development",
+        validation_alias=AliasChoices("INUS_BACKEND_MODE", "INUS_MODE"),
+        title="production refuses weak secrets and the development HTTP server",
     )
     instance: str = Field(default="0", pattern=r"^[A-Za-z0-9_-]{1,64}$", title="Instance name (bus presence)")
     host: str = Field(default="127.0.0.1", title="HTTP listen address")
@@ -120,9 +124,7 @@ class BackendSettings(BaseSettings):
         reason = weakness(self.admin_username, password, self.min_password_length)
         if reason:
             raise ValueError(f"INUS_BACKEND_ADMIN_PASSWORD refused in production: {reason}")
+        problem = uri_credentials_problem(self.mongo_uri)
+        if problem:
+            raise ValueError(f"MONGO_URI (or MONGO_URI_FILE) refused in production: {problem}")
         return self
-
-    @property
-    def production(self) -> bool:
-        """Whether the back end runs in production mode."""
-        return self.mode == "production"

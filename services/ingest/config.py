@@ -4,17 +4,21 @@ from __future__ import annotations
 
 import logging
 from pathlib import Path
+from typing import ClassVar
 
 from pydantic import Field, SecretStr
-from pydantic_settings import BaseSettings, SettingsConfigDict
+from pydantic_settings import SettingsConfigDict
+
+from shared.settings import FILE_SUFFIX, PlatformSettings, env_name, weakness
 
 logger = logging.getLogger(__name__)
 
 
-class IngestSettings(BaseSettings):
+class IngestSettings(PlatformSettings):
     """Where the asset file is, how the WHEP server listens, and how often status is published."""
 
     model_config = SettingsConfigDict(env_prefix="INUS_INGEST_", extra="forbid", populate_by_name=True)
+    secret_fields: ClassVar[frozenset[str]] = frozenset({"whep_token"})
 
     instance: str = Field(default="0", pattern=r"^[A-Za-z0-9_-]{1,64}$", title="Instance name (presence topic)")
     assets_file: Path = Field(
@@ -35,3 +39,11 @@ class IngestSettings(BaseSettings):
     status_interval_s: float = Field(
         default=5.0, gt=0, le=3600, title="Publish every asset's status at least this often"
     )
+
+    def production_problems(self) -> list[str]:
+        """A WHEP token that is set but weak (an unset one leaves WHEP open, for the web UI on a closed network)."""
+        if self.whep_token is None:
+            return []
+        reason = weakness(self.whep_token.get_secret_value())
+        variable = env_name(type(self), "whep_token")
+        return [f"{variable} (or {variable}{FILE_SUFFIX}): refused because {reason}"] if reason else []

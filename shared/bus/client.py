@@ -26,6 +26,7 @@ from shared.bus.config import BusSettings
 from shared.bus.delivery import Delivery, RejectedMessage, TransientError, decode, qos_for, retain_for
 from shared.bus.lanes import Inbound, Lane
 from shared.bus.presence import Presence
+from shared.bus.unrouted import NO_MATCHING_SUBSCRIBERS, Unrouted
 from shared.contracts import topics
 from shared.contracts.base import Message
 from shared.contracts.commands import AckStatus, CommandAck
@@ -66,7 +67,10 @@ class Bus:
     - a payload that fails validation, or a handler that fails, is logged, counted and republished
       on the service's dead-letter topic with the reason; the service goes on;
     - binary QoS 0 streams (frames, scans) are buffered per subscription and the oldest dropped
-      (and counted) when a handler falls behind.
+      (and counted) when a handler falls behind;
+    - every subscription, shared ones included, is made again on every connect, whatever the broker
+      says of the session; a QoS 1 message the broker routed to no subscriber soon after a connect
+      (a share group not back yet after a broker restart) is sent again for a while (:mod:`shared.bus.unrouted`).
     """
 
     def __init__(
@@ -104,6 +108,7 @@ class Bus:
         self.on_reject: RejectListener | None = None
         """Called with (topic kind, reason) for every refused message, e.g. to feed metrics."""
         self._reliable = Lane("reliable", self._work)
+        self._unrouted = Unrouted(self._resend, settings.unrouted_retry_s)
         self._client = self._make_client(client_id or _CLIENT_ID.sub("_", f"{service}-{instance}"))
 
     # --- lifecycle ----------------------------------------------------------------------------
@@ -131,6 +136,7 @@ class Bus:
         client.on_connect = self._on_connect
         client.on_disconnect = self._on_disconnect
         client.on_message = self._on_message
+        client.on_publish = self._on_publish
         return client
 
     def start(self) -> Bus:
@@ -167,6 +173,7 @@ class Bus:
         if self._stopping.is_set():
             return
         self._stopping.set()
+        self._unrouted.stop(timeout)
         if self.presence is not None and self.connected:
             topic, message = self.presence.offline()
             info = self._client.publish(topic, message.to_json(), qos=1, retain=True)
@@ -262,8 +269,9 @@ class Bus:
         self._generation += 1
         with self._lock:
             subs = list(self._subs)
-        if subs:
+        if subs:  # also when the session is present: Mosquitto 2.0 does not restore $share ones after a restart
             client.subscribe([(s.subscribe_to, SubscribeOptions(qos=s.qos, retainHandling=1)) for s in subs])
+        self._unrouted.connected()
         if self.presence is not None:
             topic, message = self.presence.online()
             client.publish(topic, message.to_json(), qos=1, retain=True)
@@ -276,6 +284,18 @@ class Bus:
         if not self._stopping.is_set():
             self.last_error = f"disconnected: {reason}"
             logger.warning("%s: disconnected (%s); reconnecting", self.service, reason)
+
+    def _on_publish(self, client: mqtt.Client, _u: Any, mid: int, reason: Any, _p: Any) -> None:
+        unrouted: tuple[str, bytes] | None = None
+        if getattr(reason, "value", None) == NO_MATCHING_SUBSCRIBERS:
+            # paho calls this holding the lock of its outgoing messages, where the message still is.
+            message = client._out_messages.get(mid)
+            if message is not None and message.qos == 1 and not message.retain:
+                unrouted = (message.topic, bytes(message.payload))
+        self._unrouted.acknowledged(mid, unrouted)
+
+    def _resend(self, topic: str, payload: bytes) -> int:
+        return self._client.publish(topic, payload, qos=1).mid
 
     def _on_message(self, _c: mqtt.Client, _u: Any, msg: mqtt.MQTTMessage) -> None:
         self._count("received")
@@ -433,11 +453,13 @@ class Bus:
             self._counters[name] += n
 
     def stats(self) -> dict[str, int]:
-        """Counters since start: received, handled, rejected, dropped, published..."""
+        """Counters since start: received, handled, rejected, dropped, published, resent_unrouted, unrouted..."""
         with self._lock:
             out = dict(self._counters)
             subs = list(self._subs)
         out["dropped"] = sum(s.lane.dropped for s in subs if s.lane is not self._reliable)
+        out["resent_unrouted"] = self._unrouted.resent
+        out["unrouted"] = self._unrouted.given_up
         out["queued"] = len(self._reliable) + sum(len(s.lane) for s in subs if s.lane is not self._reliable)
         return out
 

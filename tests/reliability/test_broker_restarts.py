@@ -1,10 +1,13 @@
 """The broker stopped and started ten times in the middle of a stream of QoS 1 events: every event the producer
 published is stored exactly once by the back end's real ingest (batcher, writes) on a real MongoDB-protocol server.
 
-Mosquitto 2.0 restores persistent sessions and their plain subscriptions from its persistence file, but not
-their shared (``$share/...``) subscriptions: what is published after a restart and before a share member
-has resubscribed reaches no one. The second test shows it for the back end, which consumes through the
-``backend`` share group (see docs/reliability.md).
+Mosquitto 2.0 restores persistent sessions, their queued messages and their plain subscriptions from its
+persistence file, but not their shared (``$share/...``) subscriptions: what is published after a restart and
+before a share member has subscribed again matches no subscription. The bus subscribes again on every connect,
+and a publisher's bus sends such a message again (the broker's PUBACK says "no matching subscribers") for
+``unrouted_retry_s`` after its own connect. The second test shows the back end's ``backend`` share group losing
+nothing across restarts; the third pins down what the broker keeps and what only the resend saves, and what
+neither does (see docs/reliability.md, "Shared subscriptions across broker restarts").
 """
 
 from __future__ import annotations
@@ -33,7 +36,7 @@ from shared.contracts import topics
 from shared.contracts.base import new_id
 from shared.contracts.examples import EXAMPLES
 from shared.contracts.localization import LocalizedObject
-from shared.contracts.topics import TopicKind
+from shared.contracts.topics import Filters, TopicKind
 from tests.reliability.servers import RestartableBroker
 
 pytestmark = [pytest.mark.slow, pytest.mark.broker, pytest.mark.mongo, pytest.mark.timeout(120)]
@@ -97,10 +100,11 @@ def broker(tmp_path: Path) -> Iterator[RestartableBroker]:
 
 def stream_through_restarts(
     broker: RestartableBroker, mongo_uri: str, consumer: Consumer, restarts: int, up_s: float, consumer_delay_s: int
-) -> tuple[set[str], list[str], list[str]]:
-    """Publish a stream while the broker restarts; returns (ids published, ids never acked, ids stored)."""
+) -> tuple[set[str], list[str], list[str], dict[str, int]]:
+    """Publish a stream while the broker restarts; returns (ids published, ids never acked, ids stored, the
+    producer's bus counters)."""
     db_name = f"restarts_{uuid.uuid4().hex[:10]}"
-    producer_bus = BusSettings(url=broker.url, reconnect_min_s=1, reconnect_max_s=1)
+    producer_bus = BusSettings(url=broker.url, reconnect_min_s=1, reconnect_max_s=1)  # resends for 30 s (default)
     consumer_bus = BusSettings(url=broker.url, reconnect_min_s=consumer_delay_s, reconnect_max_s=consumer_delay_s)
     settings = BackendSettings(
         mongo_uri=mongo_uri, database=db_name, admin_password="restart-admin-password-5", server="werkzeug",
@@ -140,7 +144,7 @@ def stream_through_restarts(
             while collection.count_documents({}) < len(ids) and time.monotonic() < min(deadline, settle):
                 time.sleep(0.2)
             stored = [d["_id"] for d in collection.find({}, {"_id": 1})]
-        return ids, [mid for mid, info in sent if not acked(info)], stored
+        return ids, [mid for mid, info in sent if not acked(info)], stored, producer.stats()
     finally:
         stop.set()
         producer.stop()
@@ -151,7 +155,7 @@ def stream_through_restarts(
 def test_every_event_published_is_stored_once_across_ten_broker_restarts(
     broker: RestartableBroker, mongo_uri: str
 ) -> None:
-    ids, unacked, stored = stream_through_restarts(broker, mongo_uri, ingest_consumer, 10, 0.8, 1)
+    ids, unacked, stored, _ = stream_through_restarts(broker, mongo_uri, ingest_consumer, 10, 0.8, 1)
     assert broker.restarts == 10 and len(ids) > 10 * RATE_HZ * 0.8 * 0.5
     assert unacked == [], f"{len(unacked)} of {len(ids)} publishes never got their PUBACK"
     assert len(stored) == len(set(stored)) == len(ids), (len(stored), len(ids))
@@ -159,14 +163,97 @@ def test_every_event_published_is_stored_once_across_ten_broker_restarts(
     print(f"{len(ids)} events through {broker.restarts} broker restarts, {len(stored)} stored, 0 lost, 0 duplicated")
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="Mosquitto 2.0 does not restore $share subscriptions from persistence: events published after a "
-    "restart, before the back end resubscribes to its 'backend' share group, are lost",
-)
 def test_the_back_end_share_group_keeps_every_event_across_broker_restarts(
     broker: RestartableBroker, mongo_uri: str
 ) -> None:
-    ids, unacked, stored = stream_through_restarts(broker, mongo_uri, backend_consumer, 2, 1.0, 3)
+    # The consumer comes back 3 s after each restart, the producer after 1 s: for about 2 s the 'backend'
+    # share group does not exist on the broker, and only the producer's resend gets those events through.
+    ids, unacked, stored, counters = stream_through_restarts(broker, mongo_uri, backend_consumer, 2, 1.0, 3)
     assert unacked == []
-    assert set(stored) == ids
+    assert len(stored) == len(set(stored)), "stored twice"
+    assert set(stored) == ids, f"{len(ids - set(stored))} of {len(ids)} events lost"
+    assert counters["resent_unrouted"] > 0, "the restarts opened no window: the test proves nothing"
+    print(f"{len(ids)} events through 2 restarts into the share group, {counters['resent_unrouted']} sent again")
+
+
+class Collector:
+    """A bus on one filter (optionally in a share group) that keeps the ids it receives."""
+
+    def __init__(self, url: str, name: str, share_group: str | None) -> None:
+        self.ids: set[str] = set()
+        self._url, self._name, self._group = url, name, share_group
+        self.bus: Bus | None = None
+
+    def start(self) -> None:
+        self.bus = Bus(BusSettings(url=self._url), service="collector", instance=self._name)
+        self.bus.subscribe(Filters.LOCALIZED, lambda d: self.ids.add(d.message.id), share_group=self._group)
+        self.bus.start()
+        assert self.bus.wait_connected(10)
+
+    def stop(self) -> None:
+        assert self.bus is not None
+        self.bus.stop()  # its persistent session stays on the broker (120 s)
+
+
+def publish_batch(producer: Bus, tag: int, n: int = 5) -> set[str]:
+    """Publish ``n`` events and wait for their PUBACKs; returns their ids."""
+    batch = [event(tag * 100 + i) for i in range(n)]
+    infos = [producer.publish(topics.localized(m.asset, m.camera), m) for m in batch]
+    for info in infos:
+        info.wait_for_publish(5)
+    return {m.id for m in batch}
+
+
+def settle(collector: Collector, expected: set[str], timeout_s: float = 8.0) -> None:
+    deadline = time.monotonic() + timeout_s
+    while not expected <= collector.ids and time.monotonic() < deadline:
+        time.sleep(0.05)
+    time.sleep(0.3)  # anything else that is coming
+
+
+def test_what_survives_a_broker_restart_for_a_share_group(broker: RestartableBroker) -> None:
+    """Kept by the broker: messages queued for an offline member before the restart. Dropped by the broker:
+    messages published after the restart until a member has subscribed again; the publisher's resend saves
+    them, unless another (plain) subscription matched them, which makes the broker report them delivered."""
+    member = Collector(broker.url, "member", "g")
+    member.start()
+    plain_settings = BusSettings(url=broker.url, reconnect_min_s=1, reconnect_max_s=1, unrouted_retry_s=0)
+    resend_settings = plain_settings.model_copy(update={"unrouted_retry_s": 30})
+    no_resend = Bus(plain_settings, service="producer", instance="once").start()
+    resend = Bus(resend_settings, service="producer", instance="again").start()
+    try:
+        assert no_resend.wait_connected(10) and resend.wait_connected(10)
+        member.stop()
+        queued = publish_batch(no_resend, 1)  # the member's offline session holds its share: queued
+        broker.restart()
+        assert no_resend.wait_connected(10) and resend.wait_connected(10)
+        dropped = publish_batch(no_resend, 2)  # no $share subscription on the broker now: routed to no one
+        saved = publish_batch(resend, 3)
+        time.sleep(0.5)  # the resends find no one either, for now
+        member.start()
+        after = publish_batch(no_resend, 4)
+        settle(member, queued | saved | after)
+        assert queued <= member.ids, "messages queued before the restart were lost"
+        assert after <= member.ids
+        assert saved <= member.ids, "the publisher's resend did not reach the returning member"
+        assert not dropped & member.ids, "the broker kept the share group across the restart: update the docs"
+        assert no_resend.stats()["unrouted"] == len(dropped)
+        assert resend.stats()["resent_unrouted"] >= len(saved)
+
+        observer = Collector(broker.url, "observer", None)  # a plain, persistent subscription on the same topic
+        observer.start()
+        member.stop()
+        broker.restart()
+        assert resend.wait_connected(10)
+        time.sleep(0.5)
+        observed = publish_batch(resend, 5)  # the observer's restored subscription matches: PUBACK success
+        member.start()
+        settle(observer, observed)
+        assert observed <= observer.ids
+        assert not observed & member.ids, "the share group got what only a plain subscription matched"
+        observer.stop()
+    finally:
+        no_resend.stop()
+        resend.stop()
+        if member.bus is not None:
+            member.bus.stop()

@@ -27,6 +27,7 @@ from shared.contracts.common import Attitude, GeoPosition, VelocityNED
 from shared.contracts.common import Pose as WirePose
 from shared.contracts.telemetry import Telemetry, TelemetrySource
 from shared.contracts.usv import LidarScanHeader
+from shared.runtime import settings_or_exit
 
 logger = logging.getLogger(__name__)
 
@@ -152,6 +153,7 @@ class UsvAsset:
 def main() -> None:
     """Run the configured USVs until SIGINT or SIGTERM."""
     logging.basicConfig(level=logging.INFO)
+    bus_settings = settings_or_exit("sim harbour", BusSettings)
     settings = HarbourAssetSettings()
     world = HarbourWorld(HarbourConfig(sea=SeaConfig(state=settings.sea_state)), settings.seed)
     stop = threading.Event()
@@ -162,7 +164,7 @@ def main() -> None:
     threads: list[threading.Thread] = []
     for name in settings.usvs:
         index = world.usv_names.index(name)
-        bus = Bus(BusSettings(), service=SERVICE, instance=name, presence=asset_presence(name, settings.sensor))
+        bus = Bus(bus_settings, service=SERVICE, instance=name, presence=asset_presence(name, settings.sensor))
         buses.append(bus.start())
         asset = UsvAsset(world, index, bus, sensor=settings.sensor, epoch=epoch)
         threads.append(threading.Thread(target=asset.run, args=(stop, settings.scan_rate_hz), name=name, daemon=True))

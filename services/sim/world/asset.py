@@ -51,6 +51,7 @@ from shared.contracts.topics import CommandKind
 from shared.geometry.ground import pixels_to_ground
 from shared.protocols.mavlink_encode import MavlinkEncoder
 from shared.protocols.sample import to_unix_us
+from shared.runtime import settings_or_exit
 
 logger = logging.getLogger(__name__)
 
@@ -385,6 +386,7 @@ def main(argv: list[str] | None = None) -> None:  # pragma: no cover - needs a b
     parser.add_argument("--night", action="store_true", help="night variant")
     args = parser.parse_args(argv)
     logging.basicConfig(level=logging.INFO)
+    bus_settings = settings_or_exit("sim world", BusSettings)
     overrides: dict[str, object] = {}
     if args.asset:
         overrides["asset"] = args.asset
@@ -399,7 +401,7 @@ def main(argv: list[str] | None = None) -> None:  # pragma: no cover - needs a b
     world = get_world(WorldConfig(seed=settings.seed))
     _ = world.textures
     presence = asset_presence(cams, settings.whep_base_url)
-    bus = Bus(BusSettings(), service=SERVICE, instance=settings.asset, presence=presence)
+    bus = Bus(bus_settings, service=SERVICE, instance=settings.asset, presence=presence)
     asset = CameraAsset(world, cams, bus, settings, datetime.now(UTC) - timedelta(seconds=settings.start_s))
     for cam in cams:
         for kind in (CommandKind.ZOOM, CommandKind.POINT):

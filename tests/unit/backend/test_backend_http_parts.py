@@ -19,6 +19,8 @@ from services.backend.http.errors import ApiError
 from services.backend.http.openapi import document, openapi_path
 from services.backend.http.routing import parse_query
 
+STRONG_URI = "mongodb://inus:Vq7-rT2p-Lm9x-Kd4s@db:27017/"
+
 
 def test_cursor_round_trip_and_tamper_checks() -> None:
     query = EventQuery(label=["person"])
@@ -89,7 +91,9 @@ def test_settings_refuse_unknown_retention_and_weak_production_secrets(tmp_path:
     with pytest.raises(ValidationError, match="ADMIN_PASSWORD"):
         BackendSettings(mode="production", admin_password="changeme")
     with pytest.raises(ValidationError, match="waitress"):
-        BackendSettings(mode="production", admin_password="tangerine-orbit-42", server="werkzeug")
+        BackendSettings(mode="production", admin_password="tangerine-orbit-42", server="werkzeug", mongo_uri=STRONG_URI)
+    with pytest.raises(ValidationError, match="MONGO_URI"):
+        BackendSettings(mode="production", admin_password="tangerine-orbit-42")
     with pytest.raises(ValidationError):
         BackendSettings(unknown_field=1)  # type: ignore[call-arg]
-    assert BackendSettings(mode="production", admin_password="tangerine-orbit-42").production
+    assert BackendSettings(mode="production", admin_password="tangerine-orbit-42", mongo_uri=STRONG_URI).production
