@@ -14,6 +14,7 @@ x-python-service: &python-service
 
 x-bus: &bus
   MQTT_URL: mqtt://mosquitto:1883
+  INUS_MODE: ${INUS_MODE:-production}
 
 services:
   mongo:

@@ -60,6 +60,8 @@ spec:
             - name: MQTT_URL
               valueFrom:
                 configMapKeyRef: {name: inus-platform, key: MQTT_URL}
+            - name: INUS_MODE
+              value: production
             - name: INUS_MQTT_USERNAME
               value: ingest
             - name: INUS_MQTT_PASSWORD
@@ -170,6 +172,8 @@ spec:
             - name: MQTT_URL
               valueFrom:
                 configMapKeyRef: {name: inus-platform, key: MQTT_URL}
+            - name: INUS_MODE
+              value: production
             - name: INUS_MQTT_USERNAME
               value: ingest
             - name: INUS_MQTT_PASSWORD

@@ -37,6 +37,8 @@ spec:
             - name: MQTT_URL
               valueFrom:
                 configMapKeyRef: {name: inus-platform, key: MQTT_URL}
+            - name: INUS_MODE
+              value: production
             - name: INUS_MQTT_USERNAME
               value: localization
             - name: INUS_MQTT_PASSWORD

@@ -35,6 +35,8 @@ spec:
             - name: MQTT_URL
               valueFrom:
                 configMapKeyRef: {name: inus-platform, key: MQTT_URL}
+            - name: INUS_MODE
+              value: production
             - name: INUS_MQTT_USERNAME
               value: usv_fusion
             - name: INUS_MQTT_PASSWORD
