@@ -12,14 +12,13 @@ from pydantic import Field, field_validator, model_validator
 from pydantic_settings import BaseSettings, NoDecode, SettingsConfigDict
 
 from shared.contracts import topics
+from shared.settings.strength import MIN_SECRET_LENGTH
+from shared.settings.strength import weakness as secret_weakness
 
 logger = logging.getLogger(__name__)
 
 ENV_PREFIX = "INUS_BROKER_"
-MIN_PRODUCTION_LENGTH = 12
-_WEAK = frozenset(
-    {"admin", "changeme", "change-me", "default", "inus", "mosquitto", "mqtt", "password", "secret", "test"}
-)
+MIN_PRODUCTION_LENGTH = MIN_SECRET_LENGTH
 
 
 class Role(StrEnum):
@@ -109,17 +108,8 @@ def role_password_variable(role: Role) -> str:
 
 
 def weakness(username: str, password: str) -> str | None:
-    """Why a password is unfit for production, or None when it is acceptable."""
-    if not password:
-        return "it is empty"
-    if len(password) < MIN_PRODUCTION_LENGTH:
-        return f"it is shorter than {MIN_PRODUCTION_LENGTH} characters"
-    lowered = password.lower()
-    if lowered in _WEAK or any(lowered.startswith(word) and lowered[len(word) :].isdigit() for word in _WEAK):
-        return "it is a well-known default"
-    if username.lower() in lowered:
-        return "it contains the user name"
-    return None
+    """Why a password is unfit for production, or None when it is acceptable (the platform's one rule)."""
+    return secret_weakness(password, username=username, min_length=MIN_PRODUCTION_LENGTH)
 
 
 def load_accounts(settings: AccountSettings, env: Mapping[str, str], *, production: bool) -> list[Account]:

@@ -7,9 +7,10 @@ import hashlib
 import hmac
 import secrets
 
+from shared.settings.strength import weakness as secret_weakness
+
 SCHEME = "scrypt"
 N, R, P, DKLEN = 2**14, 8, 1, 32
-_WEAK = frozenset({"admin", "changeme", "change-me", "default", "inus", "password", "secret", "test", "letmein"})
 
 
 def _b64(data: bytes) -> str:
@@ -45,14 +46,5 @@ def verify_password(password: str, stored: str | None) -> bool:
 
 
 def weakness(username: str, password: str, min_length: int) -> str | None:
-    """Why ``password`` is unfit, or None when it is acceptable."""
-    if not password:
-        return "it is empty"
-    if len(password) < min_length:
-        return f"it is shorter than {min_length} characters"
-    lowered = password.lower()
-    if lowered in _WEAK or any(lowered.startswith(w) and lowered[len(w) :].isdigit() for w in _WEAK):
-        return "it is a well-known default"
-    if username.lower() in lowered:
-        return "it contains the user name"
-    return None
+    """Why ``password`` is unfit, or None when it is acceptable (the platform's one rule, at ``min_length``)."""
+    return secret_weakness(password, username=username, min_length=min_length)
