@@ -85,7 +85,9 @@ class CropSampler:
         ax, ay = (-s if flip_x else s), (-s if flip_y else s)
         bx = size + s * left if flip_x else -s * left
         by = size + s * top if flip_y else -s * top
-        matrix = np.array([[ax, 0.0, bx], [0.0, ay, by]], np.float32)
+        # boxes are in edge coordinates (pixel i spans [i, i + 1)), warpAffine maps pixel centres: shift by half
+        # a pixel on both sides so that the image moves exactly as the boxes do
+        matrix = np.array([[ax, 0.0, bx + 0.5 * ax - 0.5], [0.0, ay, by + 0.5 * ay - 0.5]], np.float32)
         border = (PAD_VALUE,) * 3
         out = cv2.warpAffine(image, matrix, (size, size), flags=cv2.INTER_LINEAR, borderValue=border)
         gain, bias = rng.uniform(0.75, 1.25), rng.uniform(-25, 25)

@@ -89,3 +89,31 @@ def test_data_yaml_with_several_train_entries_loads_them_all(tmp_path: Path) -> 
     (only,) = load(val)
     assert only.objects[0].label == "vehicle"
     assert (only.objects[0].x1, only.objects[0].x2) == pytest.approx((15.0, 45.0))
+
+
+def test_crops_move_the_image_exactly_as_the_boxes() -> None:
+    from training.detection.data import CropSampler
+
+    image = np.full((120, 160, 3), 114, np.uint8)  # the padding's grey: only the square stands out
+    image[50:56, 70:74] = 250
+    sampler = CropSampler.__new__(CropSampler)
+    sampler.channels, sampler.classes = 3, ["person", "vehicle"]
+    sampler.images = [image]
+    sampler.boxes = [np.array([[70.0, 50.0, 74.0, 56.0]], np.float32)]
+    sampler.labels = [np.array([0])]
+    sampler.ignores = [np.zeros((0, 4), np.float32)]
+    checked = 0
+    for seed in range(16):
+        crop, targets = sampler.crop(0, np.random.default_rng(seed), 64, 1.25, 1.2)
+        if not targets.reg_mask.any():
+            continue  # the square fell outside this crop
+        checked += 1
+        (iy,), (ix,) = np.nonzero(targets.reg_mask)
+        dx, dy = targets.reg[0, iy, ix], targets.reg[1, iy, ix]
+        box_cx, box_cy = (ix + dx) * 4, (iy + dy) * 4  # the box centre the targets encode, crop pixels
+        grey = crop[:, :, 0].astype(np.float64)
+        weight = np.clip(grey - np.median(grey), 0, None)
+        ys, xs = np.mgrid[0 : grey.shape[0], 0 : grey.shape[1]] + 0.5  # pixel centres in edge coordinates
+        assert (weight * xs).sum() / weight.sum() == pytest.approx(box_cx, abs=0.1)
+        assert (weight * ys).sum() / weight.sum() == pytest.approx(box_cy, abs=0.1)
+    assert checked >= 8
