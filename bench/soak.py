@@ -6,9 +6,11 @@ localized fixes, obstacle reports) measures the latency from capture time to its
 store must hold every product the probe saw (``lost`` counts those it does not). Frames and scans are QoS 0
 and dropped on purpose when a consumer falls behind (``frames_dropped_by_design`` is what the detector did
 not analyse). ``rss_growth`` is the largest relative growth of a service's resident memory between the end of
-the warm-up and the end of the run. Stops by itself after ``--seconds``.
+the warm-up (``--warmup-s``, default the first 10 % of the run) and the end of the run; ``rss_growth_from_start``
+is the same from the first second of the stream, and ``rss_timeline_mb`` samples every ``--sample-s``, so a
+reader sees whether memory levels off. Stops by itself after ``--seconds`` and a bounded drain.
 
-Run: .venv/bin/python bench/soak.py [--cameras 20] [--fps 5] [--scan-hz 10] [--seconds 600]
+Run: .venv/bin/python bench/soak.py [--cameras 20] [--fps 5] [--scan-hz 10] [--seconds 600] [--warmup-s 60]
 """
 
 from __future__ import annotations
@@ -46,8 +48,11 @@ from tests.fixtures.mosquitto import start_dev_broker  # noqa: E402
 logger = logging.getLogger(__name__)
 
 WIDTH, HEIGHT = 640, 512
-WARMUP_S = 10.0
-DRAIN_S = 30.0
+WARMUP_FRACTION = 0.1
+DRAIN_IDLE_S = 30.0
+"""The drain ends when the store has gained nothing of what is missing for this long..."""
+DRAIN_MAX_S = 180.0
+"""...or after this long in all."""
 START_S = 90.0
 COLLECTIONS = {"detections": "detections", "localized": "localized", "obstacles": "obstacles"}
 """Probe channel -> the back end's collection."""
@@ -122,7 +127,42 @@ def percentile(values: list[float], q: float) -> float:
     return float(np.percentile(values, q)) if values else float("nan")
 
 
-def run(cameras: int, fps: float, scan_hz: float, seconds: float) -> dict[str, Any]:
+class RssTimeline:
+    """Each service's resident memory at the start of the stream, every ``period_s``, and at the end."""
+
+    def __init__(self, services: dict[str, subprocess.Popen[bytes]], period_s: float, started: float) -> None:
+        self.services = services
+        self.period_s = period_s
+        self.started = started
+        self.times: list[float] = []
+        self.values: dict[str, list[int]] = {n: [] for n in services}
+        self.sample(started)
+
+    def due(self, now: float) -> bool:
+        """Whether the next periodic sample is due."""
+        return now >= self.started + len(self.times) * self.period_s
+
+    def sample(self, now: float) -> dict[str, int]:
+        """Read every service's RSS now and keep it."""
+        self.times.append(now - self.started)
+        current = {n: rss(p.pid) for n, p in self.services.items()}
+        for name, value in current.items():
+            self.values[name].append(value)
+        return current
+
+    def as_json(self) -> dict[str, list[float]]:
+        """``t_s`` and each service's samples, in MB."""
+        return {"t_s": [round(t, 1) for t in self.times]} | {
+            n: [round(v / 1e6, 1) for v in values] for n, values in self.values.items()
+        }
+
+
+def growth(start: dict[str, int], end: dict[str, int]) -> dict[str, float]:
+    """Relative RSS growth per service."""
+    return {n: round((end[n] - start[n]) / start[n], 3) for n in end if start.get(n)}
+
+
+def run(cameras: int, fps: float, scan_hz: float, seconds: float, warmup_s: float, sample_s: float) -> dict[str, Any]:
     workdir = Path(tempfile.mkdtemp(prefix="inus-soak-"))
     broker = start_dev_broker(workdir / "broker")
     mongo_uri, nx = start_nx(workdir / "mongo")
@@ -158,8 +198,11 @@ def run(cameras: int, fps: float, scan_hz: float, seconds: float) -> dict[str, A
         source.start()
         assert watcher.wait_connected(10) and source.wait_connected(10)
         wait_online(probe, services, workdir)
-        rss_start: dict[str, int] = {}
+        load_start = os.getloadavg()[0]
         started = time.monotonic()
+        timeline = RssTimeline(services, sample_s, started)
+        first = {n: v[0] for n, v in timeline.values.items()}
+        rss_start: dict[str, int] = {}
         counts = {"frames": 0, "scans": 0}
         next_frame, next_scan, seq = started, started, 0
         last_scan_t = datetime.now(UTC)
@@ -167,8 +210,10 @@ def run(cameras: int, fps: float, scan_hz: float, seconds: float) -> dict[str, A
         scan_header = EXAMPLES[TopicKind.LIDAR_SCANS]
         assert isinstance(scan_header, LidarScanHeader)
         while (now := time.monotonic()) < started + seconds:
-            if not rss_start and now >= started + min(WARMUP_S, seconds / 4):
-                rss_start = {n: rss(p.pid) for n, p in services.items()}
+            if not rss_start and now >= started + warmup_s:
+                rss_start = timeline.sample(now)
+            elif timeline.due(now):
+                timeline.sample(now)
             if now >= next_frame:
                 camera = seq % cameras
                 ref = FrameRef(
@@ -192,13 +237,14 @@ def run(cameras: int, fps: float, scan_hz: float, seconds: float) -> dict[str, A
                 next_scan += scan_period
             time.sleep(max(0.0, min(next_frame, next_scan) - time.monotonic()))
         elapsed = time.monotonic() - started
-        rss_end = {n: rss(p.pid) for n, p in services.items()}
+        rss_end = timeline.sample(time.monotonic())
+        load_end = os.getloadavg()[0]
         lost_by_kind = drain(mongo_uri, database, probe)
         with probe.lock:
             products = sum(len(s) for s in probe.seen.values())
             latencies = list(probe.latencies_ms)
             by_kind = {k: len(v) for k, v in probe.seen.items()}
-        growth = {n: (rss_end[n] - rss_start[n]) / rss_start[n] for n in services if rss_start.get(n)}
+        after_warmup = growth(rss_start or first, rss_end)
         return {
             "cameras": cameras,
             "fps": fps,
@@ -214,9 +260,14 @@ def run(cameras: int, fps: float, scan_hz: float, seconds: float) -> dict[str, A
             "latency_p99_ms": round(percentile(latencies, 99), 1),
             "lost": sum(lost_by_kind.values()),
             "lost_by_kind": lost_by_kind,
-            "rss_start_mb": {n: round(v / 1e6, 1) for n, v in rss_start.items()},
+            "warmup_s": warmup_s,
+            "rss_start_mb": {n: round(v / 1e6, 1) for n, v in (rss_start or first).items()},
             "rss_end_mb": {n: round(v / 1e6, 1) for n, v in rss_end.items()},
-            "rss_growth": round(max(growth.values()), 3) if growth else None,
+            "rss_growth_by_service": after_warmup,
+            "rss_growth": max(after_warmup.values()) if after_warmup else None,
+            "rss_growth_from_start": max(growth(first, rss_end).values(), default=None),
+            "rss_timeline_mb": timeline.as_json(),
+            "load_average_1min": {"start": round(load_start, 2), "end": round(load_end, 2), "cpus": os.cpu_count()},
             "services_alive": all(p.poll() is None for p in services.values()),
         }
     finally:
@@ -248,8 +299,10 @@ def wait_online(probe: Probe, services: dict[str, subprocess.Popen[bytes]], work
 
 
 def drain(mongo_uri: str, database: str, probe: Probe) -> dict[str, int]:
-    """Wait (bounded) until the store holds every product the probe saw; returns how many it lacks, per kind."""
-    deadline = time.monotonic() + DRAIN_S
+    """Wait until the store holds every product the probe saw, while it still catches up (bounded); returns how
+    many it lacks, per kind."""
+    deadline = time.monotonic() + DRAIN_MAX_S
+    best, progress_at = -1, time.monotonic()
     mongo: MongoClient[dict[str, Any]]
     with MongoClient(mongo_uri) as mongo:
         db: Any = mongo[database]
@@ -261,7 +314,10 @@ def drain(mongo_uri: str, database: str, probe: Probe) -> dict[str, int]:
                 key = "report_id" if kind == "obstacles" else "_id"  # one document per obstacle of a report
                 stored = {d[key] for d in db[COLLECTIONS[kind]].find({}, {key: 1})}
                 missing[kind] = len(ids - stored)
-            if not any(missing.values()) or time.monotonic() > deadline:
+            total = sum(missing.values())
+            if best < 0 or total < best:
+                best, progress_at = total, time.monotonic()
+            if not total or time.monotonic() > min(deadline, progress_at + DRAIN_IDLE_S):
                 return missing
             time.sleep(1.0)
 
@@ -272,9 +328,17 @@ def main() -> None:
     parser.add_argument("--fps", type=float, default=5.0)
     parser.add_argument("--scan-hz", type=float, default=10.0)
     parser.add_argument("--seconds", type=float, default=600.0)
+    parser.add_argument(
+        "--warmup-s", type=float, default=None,
+        help="RSS start is read this long into the stream (default: 10%% of --seconds); see docs/reliability.md",
+    )  # fmt: skip
+    parser.add_argument("--sample-s", type=float, default=30.0, help="RSS timeline period (s)")
     args = parser.parse_args()
+    warmup_s = WARMUP_FRACTION * args.seconds if args.warmup_s is None else args.warmup_s
+    if not 0 <= warmup_s < args.seconds or args.sample_s <= 0:
+        parser.error("need 0 <= --warmup-s < --seconds and --sample-s > 0")
     logging.basicConfig(level=logging.WARNING, format="%(levelname)s %(name)s: %(message)s")
-    print(json.dumps(run(args.cameras, args.fps, args.scan_hz, args.seconds)))
+    print(json.dumps(run(args.cameras, args.fps, args.scan_hz, args.seconds, warmup_s, args.sample_s)))
 
 
 if __name__ == "__main__":

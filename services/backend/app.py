@@ -43,6 +43,9 @@ APIS: tuple[Api, ...] = (
     web_api,
 )
 MAX_BODY_BYTES = 1024 * 1024
+METRIC_METHODS = frozenset({"GET", "HEAD", "POST", "PUT", "PATCH", "DELETE", "OPTIONS"})
+"""HTTP methods with a label of their own in the latency metric; any other is ``other`` (a client's made-up
+methods must not grow the label set without bound)."""
 
 
 def route_specs() -> list[RouteSpec]:
@@ -97,7 +100,8 @@ def create_app(context: BackendContext) -> Flask:
         rule = request.url_rule.rule if request.url_rule is not None else "unmatched"
         started = g.get("started")
         if started is not None:
-            http.labels(request.method, rule, str(response.status_code)).observe(time.perf_counter() - started)
+            method = request.method if request.method in METRIC_METHODS else "other"
+            http.labels(method, rule, str(response.status_code)).observe(time.perf_counter() - started)
         return response
 
     return app

@@ -42,6 +42,9 @@ SUBSCRIBED = (
 )
 """Every topic except raw frames and LiDAR scans (and the commands, events and alerts the back end itself sends)."""
 ALERT_SERVICE = "backend"
+OBSERVED_IDS = 20_000
+"""Ids of the latest fixes the lifecycle absorbed: a batch retried while the database is down, or a message the
+broker delivers again, is not counted twice in its event."""
 Publish = Callable[[str, Message], object]
 
 
@@ -70,6 +73,7 @@ class Ingest:
         self.telemetry_sampler = Downsampler()
         self.track_sampler = Downsampler()
         self.motion = MotionTracker()
+        self.observed = Downsampler(OBSERVED_IDS)
         self.listeners: list[Callable[[], None]] = []
         self._builders: dict[TopicKind, Callable[[Any, datetime], Writes]] = {
             TopicKind.SERVICE_AVAILABILITY: assets.service_writes,
@@ -92,7 +96,7 @@ class Ingest:
         return assets.status_writes(message, now)
 
     def _localized(self, message: Any, now: datetime) -> Writes:
-        if self.lifecycle is not None:
+        if self.lifecycle is not None and self.observed.admit(message.id, 0):
             self.lifecycle.observe(message)
         writes = events.localized_writes(message, now)
         if message.source is FixSource.TRACK:

@@ -1,4 +1,4 @@
-"""A Mosquitto with persistence on a fixed port that a test can kill and start again, and process figures."""
+"""Mosquitto and nx-27017 on fixed ports and data folders that a test can stop and start again, and process figures."""
 
 from __future__ import annotations
 
@@ -10,6 +10,8 @@ import socket
 import subprocess
 import time
 from pathlib import Path
+
+from services.stack.servers import LOOPBACK, find_nx, mongo_ping, nx_command
 
 CONFIG = """\
 per_listener_settings false
@@ -81,6 +83,33 @@ class RestartableBroker:
         time.sleep(down_s)
         self.start()
         self.restarts += 1
+
+
+class RestartableNx:
+    """nx-27017 (the MongoDB-protocol server on SQLite) on one port and one data folder, across restarts."""
+
+    def __init__(self, workdir: Path) -> None:
+        self.port = free_port()
+        self.uri = f"mongodb://{LOOPBACK}:{self.port}"
+        self.data_dir = workdir / "nx"
+        self._command = nx_command(find_nx(), self.port, self.data_dir)
+        self.process: subprocess.Popen[bytes] | None = None
+
+    def start(self, timeout_s: float = 20.0) -> None:
+        """Start it and wait until it answers ``ping``."""
+        self.process = subprocess.Popen(self._command, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+        deadline = time.monotonic() + timeout_s
+        while not mongo_ping(self.uri, 0.2):
+            if self.process.poll() is not None or time.monotonic() > deadline:
+                raise RuntimeError(f"nx-27017 did not start on {self.port} (log: {self.data_dir / 'nx-27017.log'})")
+            time.sleep(0.05)
+
+    def stop(self, sig: signal.Signals = signal.SIGTERM, timeout_s: float = 10.0) -> None:
+        """Stop it with ``sig`` and wait for the exit; the port is closed when this returns."""
+        if self.process is not None and self.process.poll() is None:
+            self.process.send_signal(sig)
+            self.process.wait(timeout_s)
+        self.process = None
 
 
 def rss_bytes(pid: int) -> int:

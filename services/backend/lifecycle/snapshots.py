@@ -58,7 +58,12 @@ def crop(image: bytes, fix: LocalizedObject, *, size_px: int, quality: int) -> t
 
 
 class Snapshotter:
-    """Pairs best fixes with their frames by (asset, camera, seq), whichever arrives first; thread-safe."""
+    """Pairs best fixes with their frames by (asset, camera, seq), whichever arrives first; thread-safe.
+
+    A fix waits for its frame only while that frame may still come: once a camera's latest frame is at or
+    past the fix's sequence number and the frame is not buffered (evicted, or dropped on the lossy lane),
+    it never will, and the fix is not kept.
+    """
 
     def __init__(
         self, *, max_frames: int = 64, max_pending: int = 1024, size_px: int = 160, quality: int = 80,
@@ -72,7 +77,13 @@ class Snapshotter:
         self._frames: OrderedDict[FrameKey, bytes] = OrderedDict()
         self._pending: OrderedDict[FrameKey, dict[str, LocalizedObject]] = OrderedDict()
         self._scores: OrderedDict[str, float] = OrderedDict()
+        self._latest: OrderedDict[tuple[str, str], int] = OrderedDict()
         self._lock = threading.Lock()
+
+    @property
+    def pending(self) -> int:
+        """How many frames best fixes wait for."""
+        return len(self._pending)
 
     def frame(self, header: FrameHeader, image: bytes) -> list[Snapshot]:
         """Keep a frame; returns the snapshots of the best fixes that were waiting for it."""
@@ -82,6 +93,10 @@ class Snapshotter:
             self._frames[key] = image
             while len(self._frames) > self.max_frames:
                 self._frames.popitem(last=False)
+            self._latest[key[:2]] = ref.seq  # the latest arrival, not the highest: a restarted camera counts anew
+            self._latest.move_to_end(key[:2])
+            while len(self._latest) > self.max_pending:
+                self._latest.popitem(last=False)
             waiting = self._pending.pop(key, {})
         return [s for s in (self._cut(eid, fix, image) for eid, fix in waiting.items()) if s is not None]
 
@@ -92,12 +107,14 @@ class Snapshotter:
             for event_id, fix in best.items():
                 if fix.score < self._scores.get(event_id, -1.0) + self.min_gain:
                     continue
+                key = (fix.asset, fix.camera, fix.frame_seq)
+                image = self._frames.get(key)
+                if image is None and self._latest.get(key[:2], -1) >= fix.frame_seq:
+                    continue  # its frame went by: a later best fix may still find its own
                 self._scores[event_id] = fix.score
                 self._scores.move_to_end(event_id)
                 while len(self._scores) > 4 * self.max_pending:
                     self._scores.popitem(last=False)
-                key = (fix.asset, fix.camera, fix.frame_seq)
-                image = self._frames.get(key)
                 if image is not None:
                     ready.append((event_id, fix, image))
                     continue
