@@ -16,11 +16,16 @@ logger = logging.getLogger(__name__)
 
 
 class ZoneCache:
-    """``get()`` returns the zones, reloading them after ``invalidate()`` or ``ttl_s`` (other instances' edits)."""
+    """``get()`` returns the zones, reloading them after ``invalidate()`` or ``ttl_s`` (other instances' edits).
 
-    def __init__(self, db: Db, ttl_s: float = 2.0) -> None:
+    When the store cannot be read the last good zones are kept and the next read waits ``retry_s``: each failed
+    read costs the database timeout, and the ingest waits on it.
+    """
+
+    def __init__(self, db: Db, ttl_s: float = 2.0, retry_s: float = 15.0) -> None:
         self.db = db
         self.ttl_s = ttl_s
+        self.retry_s = retry_s
         self._rules: list[ZoneRule] = []
         self._loaded = float("-inf")
         self._lock = threading.Lock()
@@ -38,7 +43,8 @@ class ZoneCache:
                 return self._rules
             try:
                 self._rules = [ZoneRule.from_doc(d) for d in zones.all_zones(self.db)]
+                self._loaded = now
             except PyMongoError as exc:
-                logger.warning("zones cannot be read, keeping %d: %s", len(self._rules), exc)
-            self._loaded = now
+                logger.warning("zones cannot be read, keeping %d for %.0f s: %s", len(self._rules), self.retry_s, exc)
+                self._loaded = now + self.retry_s - self.ttl_s
             return self._rules
