@@ -53,7 +53,7 @@ def run_mot(args: argparse.Namespace) -> int:
         if name not in detectors:
             detectors[name] = build_detector(name, threads=1)
         found = detectors[name].detect(image)  # type: ignore[attr-defined]
-        return [Detection((d.x1, d.y1, d.x2, d.y2), d.label, d.score) for d in found]
+        return [Detection((d.x1, d.y1, d.x2 - d.x1, d.y2 - d.y1), d.label, d.score) for d in found]
 
     results = {
         Path(folder).name: eval_mot_sequence(folder, detect, progress=not args.no_progress) for folder in args.sequence
