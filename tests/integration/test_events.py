@@ -237,18 +237,24 @@ def test_snapshot_is_the_crop_of_the_best_scored_fix(env: Env) -> None:
     image = np.zeros((480, 640, 3), np.uint8)
     image[100:300, 200:260] = (0, 0, 255)
     jpeg = cv2.imencode(".jpg", image)[1].tobytes()
-    for seq in range(3):
-        ref = FRAME.model_copy(update={"asset": "uav1", "camera": camera, "seq": seq, "width": 640, "height": 480})
-        env.camera_feed.publish_frame(FrameHeader(frame=ref), jpeg).wait_for_publish(5)
     fixes = [fix(i, camera, object_id) for i in range(3)]
     box = {"x1": 200.0, "y1": 100.0, "x2": 260.0, "y2": 300.0}
     fixes = [
         LocalizedObject.model_validate({**f.model_dump(), "box": box, "score": s})
         for f, s in zip(fixes, (0.5, 0.9, 0.6), strict=True)
     ]
+    # the fixes first, so that each best fix waits for its frame: frames travel on the lossy lane, and a frame
+    # that went by before its fix (or was dropped under load) is never waited for
     publish_all(env, fixes)
+    assert wait_until(lambda: objects(env, camera))
+    for seq in range(3):
+        ref = FRAME.model_copy(update={"asset": "uav1", "camera": camera, "seq": seq, "width": 640, "height": 480})
+        env.camera_feed.publish_frame(FrameHeader(frame=ref), jpeg).wait_for_publish(5)
+        time.sleep(0.1)
     response = wait_until(
-        lambda: (r := env.call("GET", f"/api/v1/events/{object_id}/snapshot")).status_code == 200 and r
+        lambda: (r := env.call("GET", f"/api/v1/events/{object_id}/snapshot")).status_code == 200
+        and env.backend.store.db["snapshots"].find_one({"object_id": object_id, "frame_seq": 1})
+        and r
     )
     assert response and response.mimetype == "image/jpeg"
     crop = cv2.imdecode(np.frombuffer(response.data, np.uint8), cv2.IMREAD_COLOR)
