@@ -107,9 +107,11 @@ def wait_until(predicate: Callable[[], Any], timeout: float = 15.0) -> Any:
         time.sleep(0.05)
 
 
-def fix(i: int, *, asset: str, camera: str, object_id: str, source: FixSource = FixSource.DETECTION) -> LocalizedObject:
+def fix(
+    i: int, *, asset: str, camera: str, object_id: str, source: FixSource = FixSource.DETECTION, tracked: bool = True
+) -> LocalizedObject:
     return LocalizedObject(
-        source=source, object_id=object_id, tracked=True, asset=asset, camera=camera, frame_seq=i,
+        source=source, object_id=object_id, tracked=tracked, asset=asset, camera=camera, frame_seq=i,
         capture_time=T0 + timedelta(seconds=i * 0.2), label=ObjectClass.VEHICLE, score=0.8,
         box=BBox(x1=1, y1=1, x2=9, y2=9), position=GeoPosition(lat=LAT0, lon=LON0 + i * 2e-5, alt_m=31.0),
         utm=UtmPosition(zone=34, hemisphere="N", easting=7e5, northing=4.2e6, epsg=32634),
@@ -225,7 +227,7 @@ def test_tracks_obstacles_and_assets_reach_the_listener_at_their_payload_positio
             time.sleep(0.3)  # subscriptions in place
             publish(publisher, [(topics.asset_status(a), status(a, k)) for a, k in kinds.items()])
             publish(publisher, [(topics.telemetry(a), s) for a, ss in samples.items() for s in ss])
-            untracked = fix(0, asset=uav, camera="cam", object_id="0123abcd:0")
+            untracked = fix(0, asset=uav, camera="cam", object_id="0123abcd:0", tracked=False)
             publish(publisher, [(topics.localized(uav, "cam"), f) for f in [*fixes, untracked]])
             publish(publisher, [(topics.obstacles(group), r) for r in reports])
             publish(publisher, [(topics.asset_status(mast), status(mast, kinds[mast], Availability.OFFLINE))])
