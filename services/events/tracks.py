@@ -9,6 +9,7 @@ from services.events.config import EventsSettings
 from services.events.cot import Cot, Motion, Outgoing, height_above_ellipsoid
 from shared.contracts.localization import FixSource, LocalizedObject
 
+
 def is_tracked(fix: LocalizedObject) -> bool:
     """Whether the fix belongs to a track (a stable object id), not to one frame's untracked detection."""
     return fix.tracked or fix.source is FixSource.TRACK

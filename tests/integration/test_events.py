@@ -252,9 +252,11 @@ def test_snapshot_is_the_crop_of_the_best_scored_fix(env: Env) -> None:
         env.camera_feed.publish_frame(FrameHeader(frame=ref), jpeg).wait_for_publish(5)
         time.sleep(0.1)
     response = wait_until(
-        lambda: (r := env.call("GET", f"/api/v1/events/{object_id}/snapshot")).status_code == 200
-        and env.backend.store.db["snapshots"].find_one({"object_id": object_id, "frame_seq": 1})
-        and r
+        lambda: (
+            (r := env.call("GET", f"/api/v1/events/{object_id}/snapshot")).status_code == 200
+            and env.backend.store.db["snapshots"].find_one({"object_id": object_id, "frame_seq": 1})
+            and r
+        )
     )
     assert response and response.mimetype == "image/jpeg"
     crop = cv2.imdecode(np.frombuffer(response.data, np.uint8), cv2.IMREAD_COLOR)
