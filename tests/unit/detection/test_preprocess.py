@@ -52,3 +52,16 @@ def test_tensor_channel_order_and_normalisation() -> None:
     grey = to_tensor(np.full((2, 2), 255, np.uint8), 1, PreprocessConfig())
     assert grey.shape == (1, 2, 2) and grey.max() == pytest.approx(1.0)
     assert to_tensor(np.full((2, 2), 255, np.uint8), 3, PreprocessConfig()).shape == (3, 2, 2)
+
+
+@pytest.mark.parametrize("rgb", [True, False])
+def test_tensor_equals_the_plain_formula_on_a_real_sized_frame(rgb: bool) -> None:
+    image = np.random.default_rng(3).integers(0, 256, (544, 960, 3), dtype=np.uint8)
+    config = PreprocessConfig(rgb=rgb, mean=(0.485, 0.456, 0.406), std=(0.229, 0.224, 0.225))
+    fed = image[:, :, ::-1] if rgb else image
+    expected = ((fed.astype(np.float64) * config.scale - config.mean) / config.std).transpose(2, 0, 1)
+    got = to_tensor(image, 3, config)
+    assert got.dtype == np.float32 and got.flags.c_contiguous and got.shape == (3, 544, 960)
+    assert np.abs(got - expected).max() < 1e-5
+    grey = to_tensor(image[:, :, 0], 1, PreprocessConfig(mean=(0.5, 0, 0), std=(0.25, 1, 1)))
+    assert np.abs(grey[0] - (image[:, :, 0] / 255 - 0.5) / 0.25).max() < 1e-5
