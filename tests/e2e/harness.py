@@ -8,7 +8,6 @@ import tempfile
 import threading
 import time
 import uuid
-from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -55,16 +54,6 @@ def artifacts_dir() -> Path:
     path = Path(os.environ.get("INUS_E2E_ARTIFACTS") or Path(tempfile.gettempdir()) / "inus-e2e-artifacts")
     path.mkdir(parents=True, exist_ok=True)
     return path
-
-
-def wait_until(predicate: Callable[[], Any], timeout: float = 10.0, step: float = 0.02) -> Any:
-    """Poll ``predicate`` until it returns something truthy or ``timeout`` passes; returns its last value."""
-    deadline = time.monotonic() + timeout
-    while True:
-        value = predicate()
-        if value or time.monotonic() > deadline:
-            return value
-        time.sleep(step)
 
 
 class SyntheticCamera:

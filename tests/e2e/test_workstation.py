@@ -15,7 +15,8 @@ from shared.contracts.common import BBox
 from shared.contracts.topics import CommandKind
 from tests.e2e import messages as m
 from tests.e2e.conftest import ASSET, CAMERA, OFFLINE_ASSET, Session
-from tests.e2e.harness import Platform, wait_until
+from tests.e2e.harness import Platform
+from tests.polling import wait_until
 
 pytestmark = pytest.mark.browser
 

@@ -5,9 +5,8 @@ from __future__ import annotations
 import csv
 import io
 import threading
-import time
 import uuid
-from collections.abc import Callable, Iterator
+from collections.abc import Iterator
 from dataclasses import dataclass
 from datetime import UTC, datetime, timedelta
 from typing import Any
@@ -29,6 +28,7 @@ from shared.contracts.topics import CommandKind, TopicKind
 from shared.contracts.tracks import TrackState, TrackUpdate
 from shared.contracts.usv import Obstacle, ObstacleReport, ObstacleSize
 from tests.fixtures.mosquitto import SecuredBroker
+from tests.polling import wait_until
 
 ADMIN_PASSWORD = "integration-admin-pass-42"
 PASSWORD = "long-enough-password-7"
@@ -36,16 +36,6 @@ T0 = datetime(2026, 3, 1, 10, 0, 0, tzinfo=UTC)
 # One instance name for every back end of the suite: each takes over the persistent session (and its share of
 # the "backend" group) of the one before, instead of leaving an offline member that would keep half the messages.
 INSTANCE = "itest"
-
-
-def wait_until(predicate: Callable[[], Any], timeout: float = 10.0) -> Any:
-    """Poll ``predicate`` until it returns something truthy (no fixed sleeps)."""
-    deadline = time.monotonic() + timeout
-    while True:
-        value = predicate()
-        if value or time.monotonic() > deadline:
-            return value
-        time.sleep(0.05)
 
 
 def bus_settings(broker: SecuredBroker, user: str) -> BusSettings:

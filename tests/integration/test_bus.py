@@ -26,6 +26,7 @@ from shared.contracts.frames import FrameHeader
 from shared.contracts.telemetry import Telemetry, TelemetrySource
 from shared.contracts.topics import TopicKind
 from tests.fixtures.mosquitto import DevBroker
+from tests.polling import wait_until
 
 pytestmark = pytest.mark.broker
 
@@ -40,15 +41,6 @@ def telemetry(asset: str = "uav1", n: int = 0) -> Telemetry:
         position=GeoPosition(lat=37.9, lon=23.6, alt_m=100 + n),
         platform=Attitude(yaw_deg=0, pitch_deg=0, roll_deg=0),
     )
-
-
-def wait_until(predicate: Callable[[], bool], timeout: float = 5.0) -> bool:
-    deadline = time.monotonic() + timeout
-    while time.monotonic() < deadline:
-        if predicate():
-            return True
-        time.sleep(0.02)
-    return predicate()
 
 
 class Collector:

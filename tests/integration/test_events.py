@@ -5,7 +5,7 @@ from __future__ import annotations
 import threading
 import time
 import uuid
-from collections.abc import Callable, Iterator
+from collections.abc import Iterator
 from dataclasses import dataclass
 from datetime import UTC, datetime, timedelta
 from typing import Any
@@ -26,6 +26,7 @@ from shared.contracts.frames import FrameHeader
 from shared.contracts.localization import FixSource, LocalizedObject
 from shared.contracts.topics import TopicKind
 from tests.fixtures.mosquitto import SecuredBroker
+from tests.polling import wait_until
 
 ADMIN_PASSWORD = "events-admin-pass-42"
 PASSWORD = "long-enough-password-7"
@@ -34,15 +35,6 @@ T0 = datetime(2026, 3, 1, 10, 0, 0, tzinfo=UTC)
 LAT0, LON0 = 37.9400, 23.6400
 ZONE = {"type": "Polygon", "coordinates": [[[23.6410, 37.9390], [23.6430, 37.9390], [23.6430, 37.9410],
                                             [23.6410, 37.9410], [23.6410, 37.9390]]]}  # fmt: skip
-
-
-def wait_until(predicate: Callable[[], Any], timeout: float = 15.0) -> Any:
-    deadline = time.monotonic() + timeout
-    while True:
-        value = predicate()
-        if value or time.monotonic() > deadline:
-            return value
-        time.sleep(0.05)
 
 
 def creds(broker: SecuredBroker, user: str) -> BusSettings:

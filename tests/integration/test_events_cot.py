@@ -9,7 +9,7 @@ import threading
 import time
 import uuid
 import xml.etree.ElementTree as ET
-from collections.abc import Callable, Iterator
+from collections.abc import Iterator
 from datetime import UTC, datetime, timedelta
 from typing import Any
 
@@ -33,6 +33,7 @@ from shared.contracts.localization import FixSource, LocalizedObject, Uncertaint
 from shared.contracts.telemetry import Telemetry, TelemetrySource
 from shared.contracts.usv import Obstacle, ObstacleReport, ObstacleSize
 from tests.fixtures.mosquitto import DevBroker, SecuredBroker
+from tests.polling import wait_until
 from tests.unit.events.cot_schema import InvalidCot, Parsed, parse_cot
 
 T0 = datetime(2026, 3, 1, 10, 0, 0, tzinfo=UTC)
@@ -96,15 +97,6 @@ class Listener:
     def latest(self, uid: str) -> Parsed | None:
         found = self.of(uid)
         return found[-1] if found else None
-
-
-def wait_until(predicate: Callable[[], Any], timeout: float = 15.0) -> Any:
-    deadline = time.monotonic() + timeout
-    while True:
-        value = predicate()
-        if value or time.monotonic() > deadline:
-            return value
-        time.sleep(0.05)
 
 
 def fix(

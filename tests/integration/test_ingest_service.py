@@ -25,18 +25,10 @@ from shared.contracts.frames import FrameHeader, FrameRef, PoseQuality
 from shared.contracts.telemetry import Telemetry
 from shared.protocols.mavlink_encode import MavlinkEncoder
 from tests.fixtures.mosquitto import DevBroker
+from tests.polling import wait_until
 from tests.unit.ingest.ingest_media import T0, flight, hfov, write_images, write_tlog, write_video, yaw_error
 
 pytestmark = pytest.mark.broker
-
-
-def wait_until(predicate: Callable[[], bool], timeout: float = 8.0) -> bool:
-    deadline = time.monotonic() + timeout
-    while time.monotonic() < deadline:
-        if predicate():
-            return True
-        time.sleep(0.02)
-    return predicate()
 
 
 class Watcher:

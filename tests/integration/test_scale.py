@@ -17,7 +17,7 @@ import time
 import uuid
 import zlib
 from collections import Counter
-from collections.abc import Callable, Iterator
+from collections.abc import Iterator
 from datetime import UTC, datetime, timedelta
 from typing import Any
 
@@ -47,18 +47,9 @@ from shared.contracts.frames import FrameHeader, FrameRef
 from shared.contracts.localization import LocalizedObject
 from shared.contracts.topics import TopicKind
 from tests.fixtures.mosquitto import SecuredBroker, start_secured_broker
+from tests.polling import wait_until
 
 WIDTH, HEIGHT = 160, 128
-
-
-def wait_until(predicate: Callable[[], Any], timeout: float = 10.0) -> Any:
-    """Poll ``predicate`` until it returns something truthy or ``timeout`` passes; returns its last value."""
-    deadline = time.monotonic() + timeout
-    while True:
-        value = predicate()
-        if value or time.monotonic() > deadline:
-            return value
-        time.sleep(0.02)
 
 
 def settings_for(broker: SecuredBroker, user: str) -> BusSettings:

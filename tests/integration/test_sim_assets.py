@@ -6,7 +6,6 @@ import os
 import subprocess
 import sys
 import threading
-import time
 from collections.abc import Callable
 from pathlib import Path
 
@@ -19,18 +18,10 @@ from shared.contracts.commands import AckStatus, CommandAck, ZoomCommand
 from shared.contracts.frames import FrameHeader
 from shared.contracts.telemetry import Telemetry
 from tests.fixtures.mosquitto import DevBroker
+from tests.polling import wait_until
 
 pytestmark = pytest.mark.slow
 ROOT = Path(__file__).resolve().parents[2]
-
-
-def wait_until(predicate: Callable[[], bool], timeout: float) -> bool:
-    deadline = time.monotonic() + timeout
-    while time.monotonic() < deadline:
-        if predicate():
-            return True
-        time.sleep(0.05)
-    return predicate()
 
 
 def test_the_thermal_mast_publishes_frames_telemetry_status_and_obeys_zoom(mqtt_dev_broker: DevBroker) -> None:

@@ -18,7 +18,7 @@ import time
 import urllib.error
 import urllib.request
 import uuid
-from collections.abc import Callable, Iterator
+from collections.abc import Iterator
 from dataclasses import dataclass
 from datetime import UTC, datetime
 from pathlib import Path
@@ -35,6 +35,7 @@ from shared.contracts.base import new_id
 from shared.contracts.examples import EXAMPLES
 from shared.contracts.localization import LocalizedObject
 from shared.contracts.topics import TopicKind
+from tests.polling import wait_until
 from tests.reliability.servers import RestartableBroker, RestartableNx
 
 pytestmark = [pytest.mark.slow, pytest.mark.broker, pytest.mark.mongo, pytest.mark.timeout(240)]
@@ -74,15 +75,6 @@ def get_health(url: str) -> HealthSample:
     except (urllib.error.URLError, OSError):
         return HealthSample(at, time.monotonic(), 0, None, 0)
     return HealthSample(at, time.monotonic(), status, body["database"]["ok"], body["ingest_pending"])
-
-
-def wait_until(predicate: Callable[[], Any], timeout_s: float, step_s: float = 0.1) -> Any:
-    deadline = time.monotonic() + timeout_s
-    while True:
-        value = predicate()
-        if value or time.monotonic() > deadline:
-            return value
-        time.sleep(step_s)
 
 
 def event(i: int) -> LocalizedObject:
