@@ -11,6 +11,8 @@ import subprocess
 import time
 from pathlib import Path
 
+import paho.mqtt.client as mqtt
+
 from services.stack.servers import LOOPBACK, find_nx, mongo_ping, nx_command
 
 CONFIG = """\
@@ -118,3 +120,9 @@ def rss_bytes(pid: int) -> int:
         if line.startswith("VmRSS:"):
             return int(line.split()[1]) * 1024
     raise ValueError(f"no VmRSS for {pid}")
+
+
+def acked(info: mqtt.MQTTMessageInfo) -> bool:
+    """Whether the broker sent the PUBACK. A message published while disconnected keeps the info's rc
+    NO_CONN (so ``is_published`` raises) although paho queues it and sends it after the reconnect."""
+    return bool(info._published)

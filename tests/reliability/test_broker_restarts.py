@@ -18,7 +18,6 @@ import uuid
 from collections.abc import Callable, Iterator
 from contextlib import AbstractContextManager, contextmanager
 from datetime import UTC, datetime, timedelta
-from pathlib import Path
 from typing import Any
 
 import paho.mqtt.client as mqtt
@@ -37,7 +36,7 @@ from shared.contracts.base import new_id
 from shared.contracts.examples import EXAMPLES
 from shared.contracts.localization import LocalizedObject
 from shared.contracts.topics import Filters, TopicKind
-from tests.reliability.servers import RestartableBroker
+from tests.reliability.servers import RestartableBroker, acked
 
 pytestmark = [pytest.mark.slow, pytest.mark.broker, pytest.mark.mongo, pytest.mark.timeout(120)]
 
@@ -52,12 +51,6 @@ def event(i: int) -> LocalizedObject:
     return base.model_copy(
         update={"id": new_id(), "object_id": f"r{i}", "frame_seq": i, "capture_time": t0 + timedelta(seconds=i)}
     )
-
-
-def acked(info: mqtt.MQTTMessageInfo) -> bool:
-    """Whether the broker sent the PUBACK. A message published while disconnected keeps the info's rc
-    NO_CONN (so ``is_published`` raises) although paho queues it and sends it after the reconnect."""
-    return bool(info._published)
 
 
 @contextmanager
@@ -88,14 +81,6 @@ def backend_consumer(settings: BackendSettings, bus_settings: BusSettings) -> It
         yield backend.bus
     finally:
         backend.stop()
-
-
-@pytest.fixture
-def broker(tmp_path: Path) -> Iterator[RestartableBroker]:
-    server = RestartableBroker(tmp_path)
-    server.start()
-    yield server
-    server.stop()
 
 
 def stream_through_restarts(

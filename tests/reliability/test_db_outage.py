@@ -36,7 +36,7 @@ from shared.contracts.examples import EXAMPLES
 from shared.contracts.localization import LocalizedObject
 from shared.contracts.topics import TopicKind
 from tests.polling import wait_until
-from tests.reliability.servers import RestartableBroker, RestartableNx
+from tests.reliability.servers import RestartableBroker, RestartableNx, acked
 
 pytestmark = [pytest.mark.slow, pytest.mark.broker, pytest.mark.mongo, pytest.mark.timeout(240)]
 
@@ -85,19 +85,6 @@ def event(i: int) -> LocalizedObject:
     return base.model_copy(
         update={"id": new_id(), "object_id": f"o{i % OBJECTS}", "frame_seq": i, "capture_time": now, "timestamp": now}
     )
-
-
-def acked(info: mqtt.MQTTMessageInfo) -> bool:
-    """Whether the broker sent the PUBACK (see test_broker_restarts.acked)."""
-    return bool(info._published)
-
-
-@pytest.fixture
-def broker(tmp_path: Path) -> Iterator[RestartableBroker]:
-    server = RestartableBroker(tmp_path)
-    server.start()
-    yield server
-    server.stop()
 
 
 @pytest.fixture
