@@ -98,10 +98,10 @@ def to_tensor(image: np.ndarray, channels: int, config: PreprocessConfig) -> np.
     ``cv2.dnn.blobFromImage`` does the channel swap, scaling, mean and the HWC-to-CHW copy in one pass (about
     ten times faster than the same steps in numpy on a 960 x 544 frame); a per-channel std is divided after.
     """
-    if channels == 1:
-        pixels, mean, std, swap = to_grey(image), config.mean[:1], config.std[:1], False
-    else:
-        pixels, mean, std, swap = to_bgr(image), config.mean, config.std, config.rgb
+    used = 1 if channels == 1 else 3
+    mean: tuple[float, ...] = config.mean[:used]
+    std: tuple[float, ...] = config.std[:used]
+    pixels, swap = (to_grey(image), False) if channels == 1 else (to_bgr(image), config.rgb)
     blob = cv2.dnn.blobFromImage(
         pixels, scalefactor=config.scale, mean=tuple(m / config.scale for m in mean), swapRB=swap, crop=False
     )[0]
