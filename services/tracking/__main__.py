@@ -30,6 +30,7 @@ def main() -> int:
         subscribe(service, bus)
         logger.info("tracking %s serving %s", settings.instance, settings.cameras or "every camera of its partition")
         stop.wait()
+    logger.info("tracking %s stopping: %d late detections left", settings.instance, service.late_detections)
     return 0
 
 

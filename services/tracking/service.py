@@ -5,6 +5,7 @@ from __future__ import annotations
 import logging
 import threading
 from collections.abc import Callable, Hashable
+from datetime import datetime
 
 import numpy as np
 
@@ -39,6 +40,8 @@ class TrackingService:
         self._refs: dict[str, dict[Hashable, FrameRef]] = {}
         self._frames: dict[str, dict[int, Frame]] = {}
         self._commands: dict[str, str] = {}
+        self._latest_capture: dict[str, datetime] = {}
+        self.late_detections = 0
         self._lock = threading.Lock()
 
     def handle_frame(self, header: FrameHeader, image: bytes) -> Outbox:
@@ -61,7 +64,12 @@ class TrackingService:
             return [self._message(u) for u in updates]
 
     def handle_detections(self, message: Detections) -> Outbox:
-        """Give a frame's detections their multi-object track ids, and offer them to lost single tracks."""
+        """Give a frame's detections their multi-object track ids, and offer them to lost single tracks.
+
+        Detections of a frame captured no later than the last one the camera's tracks have seen (a copy sent
+        again, or a frame overtaken by a later one from another detection worker) are counted and left: a
+        tracker stepped back in time would move every track the wrong way.
+        """
         ref = message.frame
         if not self.settings.serves(ref.asset, ref.camera):
             return []
@@ -71,6 +79,12 @@ class TrackingService:
             for d in message.detections
         ]
         with self._lock:
+            latest = self._latest_capture.get(camera)
+            if latest is not None and ref.capture_time <= latest:
+                self.late_detections += 1
+                logger.debug("%s seq %d: detections of an earlier frame than the last; left", camera, ref.seq)
+                return []
+            self._latest_capture[camera] = ref.capture_time
             frame = self._frames.get(camera, {}).get(ref.seq)
             ids = self.mot.update(camera, found, _pixels(frame))
             out = [self._tracked(message, ids)] if message.detections else []

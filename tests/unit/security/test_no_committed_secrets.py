@@ -1,6 +1,6 @@
 """No secret is committed: no private key, no broker password hash, no ``.env``, no literal password value.
 
-Test fixtures (``tests/``) may hold made-up ones; a placeholder (empty, ``${VAR}``, ``$(VAR)``, ``<...>``) is fine.
+Test fixtures (``tests/``) may hold made-up ones; a stand-in (empty, ``${VAR}``, ``$(VAR)``, ``<...>``) is fine.
 """
 
 from __future__ import annotations
@@ -34,8 +34,8 @@ def tracked_files() -> list[str]:
     return [name for name in listed.decode().split("\0") if name and not name.startswith(ALLOWED_PREFIXES)]
 
 
-def placeholder(value: str) -> bool:
-    """Whether a committed value is no secret: empty, a reference to a variable, or a marked placeholder."""
+def stand_in(value: str) -> bool:
+    """Whether a committed value is no secret: empty, a reference to a variable, or a marked stand-in."""
     value = value.strip().strip("\"'").strip()
     return (
         not value
@@ -49,18 +49,18 @@ def problems_in(name: str, text: str) -> list[str]:
     """Why one tracked file holds a secret (empty when it holds none)."""
     found = [f"{name}: a private key" for _ in PRIVATE_KEY.finditer(text)]
     found += [f"{name}: a Mosquitto password hash" for _ in MOSQUITTO_HASH.finditer(text)]
-    found += [f"{name}: a password in a URI" for m in URI_PASSWORD.finditer(text) if not _uri_placeholder(m[1])]
+    found += [f"{name}: a password in a URI" for m in URI_PASSWORD.finditer(text) if not _uri_stand_in(m[1])]
     if name.endswith(CONFIG_SUFFIXES) or Path(name).name.startswith(".env"):
         for pattern in (ASSIGNMENT, K8S_VALUE):
             found += [
                 f"{name}: {m[1]} has a literal value"
                 for m in pattern.finditer(text)
-                if not m[1].endswith("_FILE") and not placeholder(m[2])  # a _FILE names a path, not a secret
+                if not m[1].endswith("_FILE") and not stand_in(m[2])  # a _FILE names a path, not a secret
             ]
     return found
 
 
-def _uri_placeholder(password: str) -> bool:
+def _uri_stand_in(password: str) -> bool:
     return password.startswith(("${", "$(", "{", "<", "*")) or password in ("password", "PASSWORD", "pw", "PW")
 
 

@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 from collections.abc import Callable
-from datetime import UTC, datetime
+from datetime import UTC, datetime, timedelta
 from typing import cast
 
 import cv2
@@ -127,6 +127,24 @@ def test_detections_get_track_ids_that_stay_the_same_while_in_view() -> None:
     confirmed = ids[2:]
     assert all(row == confirmed[0] for row in confirmed) and None not in confirmed[0]
     assert confirmed[0][0] != confirmed[0][1]
+
+
+def test_detections_of_an_earlier_frame_than_the_last_are_left() -> None:
+    service = TrackingService(TrackingSettings())
+    t0 = datetime(2026, 1, 1, tzinfo=UTC)
+
+    def detections(seq: int, seconds: float) -> Detections:
+        ref = FrameRef(
+            asset="uav1", camera="rgb", seq=seq, capture_time=t0 + timedelta(seconds=seconds), width=160, height=120
+        )
+        box = Detection(box=_bbox(seq), label=ObjectClass.VEHICLE, score=0.9)
+        return Detections(frame=ref, detector="test", detections=[box])
+
+    assert service.handle_detections(detections(2, 0.4))
+    late, again = detections(1, 0.2), detections(2, 0.4)
+    assert service.handle_detections(late) == [] and service.handle_detections(again) == []
+    assert service.late_detections == 2
+    assert service.handle_detections(detections(0, 9.0))  # a camera that restarted counts from 0 again, later
 
 
 def test_an_instance_only_serves_its_cameras() -> None:
