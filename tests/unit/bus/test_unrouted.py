@@ -75,10 +75,18 @@ def test_nothing_is_sent_again_before_a_connect_or_after_stop() -> None:
 
 
 def test_what_waits_to_be_sent_again_is_bounded() -> None:
-    unrouted = Unrouted(lambda _t, _p: 1, window_s=30.0)
+    release = threading.Event()
+
+    def resend(_topic: str, _payload: bytes) -> int:
+        release.wait(5.0)  # hold the sender: on a slow machine it would otherwise empty the queue meanwhile
+        return 1
+
+    unrouted = Unrouted(resend, window_s=30.0)
     unrouted.connected()
     for mid in range(MAX_WAITING + 5):
         unrouted.acknowledged(mid, ("t", b""))
-    waiting, given_up = unrouted.pending(), unrouted.given_up
+    waiting, given_up, sending = unrouted.pending(), unrouted.given_up, unrouted.resent
+    release.set()
     unrouted.stop(1.0)
-    assert waiting + unrouted.resent <= MAX_WAITING and given_up >= 5
+    assert waiting <= MAX_WAITING and sending <= 1 and given_up >= 4
+    assert waiting + given_up + sending == MAX_WAITING + 5  # each message waits, is being sent, or was given up
