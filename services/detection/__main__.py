@@ -5,12 +5,10 @@ from __future__ import annotations
 import logging
 import sys
 
-from pydantic import ValidationError
-
 from services.detection.config import DetectionSettings
 from services.detection.service import SERVICE, DetectionService, subscribe
 from shared.bus import Bus, BusSettings
-from shared.runtime import configure_logging, stop_on_signals
+from shared.runtime import configure_logging, settings_or_exit, stop_on_signals
 
 logger = logging.getLogger("services.detection")
 
@@ -18,12 +16,8 @@ logger = logging.getLogger("services.detection")
 def main() -> int:
     """Connect, work until a signal, say offline; exit 1 on a configuration error."""
     configure_logging()
-    try:
-        settings = DetectionSettings()
-        bus_settings = BusSettings()
-    except ValidationError as exc:
-        print(f"detection config error: {exc}", file=sys.stderr)
-        return 1
+    settings = settings_or_exit("detection", DetectionSettings)
+    bus_settings = settings_or_exit("detection", BusSettings)
     stop = stop_on_signals(logger)
     with Bus(bus_settings, service=SERVICE, instance=settings.instance) as bus:
         service = DetectionService(settings, bus.publish)

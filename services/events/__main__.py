@@ -5,13 +5,11 @@ from __future__ import annotations
 import logging
 import sys
 
-from pydantic import ValidationError
-
 from services.events.config import EventsSettings
 from services.events.sender import CotSender
 from services.events.service import SERVICE, CotBridge, subscribe
 from shared.bus import Bus, BusSettings
-from shared.runtime import configure_logging, stop_on_signals
+from shared.runtime import configure_logging, settings_or_exit, stop_on_signals
 
 logger = logging.getLogger("services.events")
 
@@ -19,12 +17,8 @@ logger = logging.getLogger("services.events")
 def main() -> int:
     """Connect, serve until a signal, say offline; exit 1 on a configuration error."""
     configure_logging()
-    try:
-        settings = EventsSettings()
-        bus_settings = BusSettings()
-    except ValidationError as exc:
-        print(f"events config error: {exc}", file=sys.stderr)
-        return 1
+    settings = settings_or_exit("events", EventsSettings)
+    bus_settings = settings_or_exit("events", BusSettings)
     stop = stop_on_signals(logger)
     sender = CotSender(settings.tak_url, multicast_ttl=settings.multicast_ttl, retry_s=settings.tcp_retry_s)
     bridge = CotBridge(settings, sender).start()

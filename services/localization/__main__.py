@@ -5,13 +5,11 @@ from __future__ import annotations
 import logging
 import sys
 
-from pydantic import ValidationError
-
 from services.localization.config import LocalizationSettings
 from services.localization.service import SERVICE, LocalizationService, subscribe
 from services.localization.surfaces import NoGround
 from shared.bus import Bus, BusSettings
-from shared.runtime import configure_logging, stop_on_signals
+from shared.runtime import configure_logging, settings_or_exit, stop_on_signals
 
 logger = logging.getLogger("services.localization")
 
@@ -19,12 +17,8 @@ logger = logging.getLogger("services.localization")
 def main() -> int:
     """Connect, work until a signal, say offline; exit 1 on a configuration error."""
     configure_logging()
-    try:
-        settings = LocalizationSettings()
-        bus_settings = BusSettings()
-    except ValidationError as exc:
-        print(f"localization config error: {exc}", file=sys.stderr)
-        return 1
+    settings = settings_or_exit("localization", LocalizationSettings)
+    bus_settings = settings_or_exit("localization", BusSettings)
     stop = stop_on_signals(logger)
     bus = Bus(bus_settings, service=SERVICE, instance=settings.instance)
     service = LocalizationService(settings, bus.publish)

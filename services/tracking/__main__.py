@@ -5,12 +5,10 @@ from __future__ import annotations
 import logging
 import sys
 
-from pydantic import ValidationError
-
 from services.tracking.config import TrackingSettings
 from services.tracking.service import SERVICE, TrackingService, subscribe
 from shared.bus import Bus, BusSettings
-from shared.runtime import configure_logging, stop_on_signals
+from shared.runtime import configure_logging, settings_or_exit, stop_on_signals
 
 logger = logging.getLogger("services.tracking")
 
@@ -18,12 +16,8 @@ logger = logging.getLogger("services.tracking")
 def main() -> int:
     """Connect, serve until a signal, say offline; exit 1 on a configuration error."""
     configure_logging()
-    try:
-        settings = TrackingSettings()
-        bus_settings = BusSettings()
-    except ValidationError as exc:
-        print(f"tracking config error: {exc}", file=sys.stderr)
-        return 1
+    settings = settings_or_exit("tracking", TrackingSettings)
+    bus_settings = settings_or_exit("tracking", BusSettings)
     stop = stop_on_signals(logger)
     service = TrackingService(settings)
     with Bus(bus_settings, service=SERVICE, instance=settings.instance) as bus:
