@@ -150,6 +150,9 @@ services:
       MONGO_URI: mongodb://${INUS_MONGO_USER:-inus}:${INUS_MONGO_PASSWORD:?set INUS_MONGO_PASSWORD in .env}@mongo:27017/?authSource=admin
       INUS_BACKEND_HOST: 0.0.0.0
       INUS_BACKEND_PORT: "8080"
+      INUS_BACKEND_BASEMAP_DIRS: '["/data/basemaps"]'
+    volumes:
+      - ./basemaps:/data/basemaps:ro  # offline base layers: drop MBTiles, PMTiles and GeoTIFF files here
 
   events:
     <<: *python-service

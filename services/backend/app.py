@@ -9,11 +9,13 @@ from flask import Flask, Response, g, request
 
 from services.backend.api.alerts.routes import api as alerts_api
 from services.backend.api.assets.routes import api as assets_api
+from services.backend.api.basemaps.routes import api as basemaps_api
 from services.backend.api.commands.routes import api as commands_api
 from services.backend.api.events.routes import api as events_api
 from services.backend.api.objects.routes import api as objects_api
 from services.backend.api.objects.routes import snapshots_api
 from services.backend.api.obstacles.routes import api as obstacles_api
+from services.backend.api.overlays.routes import api as overlays_api
 from services.backend.api.stream.routes import api as stream_api
 from services.backend.api.system.routes import api as system_api
 from services.backend.api.system.routes import web as web_api
@@ -38,6 +40,8 @@ APIS: tuple[Api, ...] = (
     snapshots_api,
     zones_api,
     alerts_api,
+    basemaps_api,
+    overlays_api,
     stream_api,
     system_api,
     web_api,

@@ -85,6 +85,10 @@ class BackendSettings(PlatformSettings):
     admin_password: SecretStr | None = Field(default=None, title="Initial admin password (created when missing)")
     min_password_length: int = Field(default=12, ge=8, le=256, title="Shortest password accepted for a user")
     webui_dir: Path = Field(default=REPO_ROOT / "webui" / "dist", title="Built web workstation served at /")
+    basemap_dirs: list[Path] = Field(
+        default_factory=lambda: [REPO_ROOT / "basemaps"],
+        title="Folders of offline base layers (MBTiles, PMTiles, GeoTIFF files), rescanned as files come and go",
+    )
     csp_img_src: list[str] = Field(default_factory=list, title="Extra image sources allowed by the CSP (map tiles)")
     csp_connect_src: list[str] = Field(default_factory=list, title="Extra connect sources allowed by the CSP (WHEP)")
     stream_poll_s: float = Field(default=0.25, gt=0, le=10, title="How often the live stream looks for new entries")

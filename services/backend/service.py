@@ -124,4 +124,5 @@ class Backend:
         for job in self.housekeeping:
             job.stop()
         self.hub.stop()
+        self.context.basemaps.close()
         self.store.close()

@@ -35,9 +35,14 @@ def _export(args: argparse.Namespace) -> int:
 
 
 def _prepare(args: argparse.Namespace) -> int:
+    from pathlib import Path
+
+    from services.sim.basemap import write_basemaps
     from services.sim.world.export import write_localization_inputs
 
-    for what, path in write_localization_inputs(args.out, args.seed).items():
+    written = write_localization_inputs(args.out, args.seed)
+    written.update(write_basemaps(Path(args.out) / "basemaps", world_seed=args.seed))
+    for what, path in written.items():
         print(f"{what}: {path}")
     return 0
 
@@ -58,7 +63,9 @@ def main(argv: list[str] | None = None) -> int:
     export.add_argument("--start", type=float, default=0.0, help="world time of the first frame (s)")
     export.add_argument("--interval", type=float, default=None, help="seconds between frames (default: frame period)")
     export.add_argument("--harbour", action="store_true", help="export harbour LiDAR scans instead")
-    prepare = sub.add_parser("prepare", help="write the world's ground and camera calibrations for localization")
+    prepare = sub.add_parser(
+        "prepare", help="write the world's ground and camera calibrations for localization, and the demo's base layers"
+    )
     prepare.add_argument("--out", required=True, help="output folder")
     prepare.add_argument("--seed", type=int, default=7, help="world seed")
     if args_in[:1] == ["world"]:

@@ -50,7 +50,10 @@ RUN_DIR = "{run_dir}"
 """Replaced in child commands and environment values by the stack's run folder."""
 
 _SIM_FILES = f"{RUN_DIR}/sim"
+OPERATOR_BASEMAPS = Path(__file__).resolve().parents[2] / "basemaps"
+"""Where the operator drops base-layer files for the local stack (beside the demo's own, made by sim-prepare)."""
 _DEMO_ENV = {
+    "backend": {"INUS_BACKEND_BASEMAP_DIRS": json.dumps([str(OPERATOR_BASEMAPS), f"{_SIM_FILES}/basemaps"])},
     "ingest": {"INUS_INGEST_ASSETS_FILE": "services/ingest/assets.demo.yaml"},
     "localization": {
         "INUS_LOCALIZATION_DETECTIONS_FROM": "tracked",

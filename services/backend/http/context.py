@@ -8,6 +8,7 @@ from typing import TYPE_CHECKING
 
 from flask import current_app
 
+from services.backend.basemaps.catalogue import Catalogue
 from services.backend.config import BackendSettings
 from services.backend.metrics import Metrics
 from services.backend.security.principals import TokenCache
@@ -48,6 +49,7 @@ class BackendContext:
     bus: Bus | None = None
     limits: Limits = field(init=False)
     token_cache: TokenCache = field(init=False)
+    basemaps: Catalogue = field(init=False)
     bus_problem: Callable[[], str | None] = field(default=lambda: None)
     ingest_pending: Callable[[], int] = field(default=lambda: 0)
     zones_changed: Callable[[], None] = field(default=lambda: None)
@@ -55,6 +57,7 @@ class BackendContext:
     def __post_init__(self) -> None:
         self.limits = Limits.from_settings(self.settings)
         self.token_cache = TokenCache(self.settings.token_cache_s)
+        self.basemaps = Catalogue(self.settings.basemap_dirs)
 
 
 def ctx() -> BackendContext:

@@ -72,8 +72,10 @@ def _operation(spec: RouteSpec, refs: dict[tuple[type[BaseModel], str], Any]) ->
     else:
         responses[str(spec.status)] = {"description": spec.summary, "content": _content(spec, refs)}
     codes: set[int] = set()
-    if spec.query is not None or spec.body is not None:
+    if spec.query is not None or spec.body is not None or spec.upload:
         codes.add(400)
+    if spec.upload:
+        codes |= {413, 415}
     if spec.role is not None:
         codes |= {401, 403}
     if "<" in spec.rule:
@@ -96,6 +98,9 @@ def _operation(spec: RouteSpec, refs: dict[tuple[type[BaseModel], str], Any]) ->
         op["x-required-role"] = spec.role.value
     if spec.body is not None:
         op["requestBody"] = {"required": True, "content": {_JSON: {"schema": refs[(spec.body, "validation")]}}}
+    if spec.upload:
+        file = {"type": "string", "contentEncoding": "binary"}
+        op["requestBody"] = {"required": True, "content": {m: {"schema": file} for m in spec.upload}}
     return op
 
 

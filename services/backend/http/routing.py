@@ -19,6 +19,8 @@ from services.backend.http.errors import ApiError, invalid
 from services.backend.security.principals import Role
 
 MAX_LIST_VALUES = 100
+UPLOAD_MAX_BYTES = 16 * 1024 * 1024
+"""A route that takes a file as its body (``upload``) accepts this many bytes (JSON bodies stay at the app's limit)."""
 
 
 @dataclass(frozen=True, slots=True)
@@ -37,6 +39,8 @@ class RouteSpec:
     status: int = 200
     media: tuple[str, ...] = ("application/json",)
     token_in_query: bool = False
+    upload: tuple[str, ...] = ()
+    """Media types of a file sent as the raw body (the view gets it as ``upload``: bytes and media type)."""
 
 
 class Api:
@@ -61,13 +65,14 @@ class Api:
         status: int = 200,
         media: tuple[str, ...] = ("application/json",),
         token_in_query: bool = False,
+        upload: tuple[str, ...] = (),
     ) -> Callable[[Callable[..., Any]], Callable[..., Response]]:
         """Register a view: it receives path arguments, and ``query``/``body`` as validated models."""
 
         def decorate(fn: Callable[..., Any]) -> Callable[..., Response]:
             spec = RouteSpec(
                 method, self.prefix + rule, f"{self.blueprint.name}.{fn.__name__}", summary, self.tag, role,
-                query, body, response, status, media, token_in_query,
+                query, body, response, status, media, token_in_query, upload,
             )  # fmt: skip
             self.specs.append(spec)
 
@@ -79,6 +84,8 @@ class Api:
                     kwargs["query"] = parse_query(query)
                 if body is not None:
                     kwargs["body"] = parse_body(body)
+                if upload:
+                    kwargs["upload"] = parse_upload(upload)
                 return render(fn(**kwargs), status)
 
             self.blueprint.add_url_rule(rule, endpoint=fn.__name__, view_func=view, methods=[method])
@@ -126,6 +133,22 @@ def parse_body(model: type[BaseModel]) -> BaseModel:
         return model.model_validate(data)
     except ValidationError as exc:
         raise invalid(exc, "body") from exc
+
+
+@dataclass(frozen=True, slots=True)
+class Upload:
+    """A file sent as a request's raw body."""
+
+    data: bytes
+    media_type: str
+
+
+def parse_upload(media: tuple[str, ...]) -> Upload:
+    """The raw body, when its Content-Type is one of ``media`` and it fits UPLOAD_MAX_BYTES."""
+    if request.mimetype not in media:
+        raise ApiError(415, "unsupported_media_type", f"send the file as one of: {', '.join(media)}")
+    request.max_content_length = UPLOAD_MAX_BYTES
+    return Upload(request.get_data(cache=False), request.mimetype)
 
 
 def json_response(model: BaseModel, status: int = 200, mimetype: str = "application/json") -> Response:

@@ -59,6 +59,7 @@ SPECS: tuple[CollectionSpec, ...] = (
     CollectionSpec("alert_log", (_ix("sk"), _ix("seq"))),
     CollectionSpec("zones", (_ix("created_key"),), retention_key=None),
     CollectionSpec("zone_log", (_ix("seq"), _ix("zone_id", "seq")), retention_key=None),
+    CollectionSpec("overlays", (_ix("created_key"),), retention_key=None),
 )
 
 

@@ -1,0 +1,1 @@
+"""Overlays: KML, KMZ and GeoJSON imported as zones or reference layers; objects, tracks and zones exported."""
