@@ -26,7 +26,7 @@ SECRET = "top secret outside the web root"
 ERROR_CODES = {
     "invalid_request", "invalid_json", "invalid_cursor", "invalid_format", "invalid_last_event_id", "weak_password",
     "unauthorized", "invalid_credentials", "forbidden", "not_found", "webui_not_built", "method_not_allowed",
-    "payload_too_large", "unsupported_media_type", "user_exists", "last_admin", "rate_limited",
+    "payload_too_large", "unsupported_media_type", "user_exists", "last_admin", "rate_limited", "invalid_overlay",
 }  # fmt: skip
 """The 4xx codes of docs/api.md."""
 STREAMING = "/api/v1/stream"

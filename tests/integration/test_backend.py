@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import csv
 import io
+import re
 import threading
 import uuid
 from collections.abc import Iterator
@@ -348,7 +349,8 @@ def test_command_is_sent_audited_acknowledged_or_timed_out(env: Env) -> None:
 
 
 def _fill(rule: str) -> str:
-    return rule.replace("<path:path>", "index.html").replace("<", "").replace(">", "")
+    rule = re.sub(r"<int:[^>]+>", "1", rule.replace("<path:path>", "index.html"))
+    return rule.replace("<", "").replace(">", "")
 
 
 def test_every_route_needs_its_role(env: Env) -> None:

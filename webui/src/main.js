@@ -12,6 +12,7 @@ import { AssetLayer } from "./map/assets.js";
 import { ObjectLayer } from "./map/objects.js";
 import { ObstacleLayer } from "./map/obstacles.js";
 import { ZoneLayer } from "./map/zones.js";
+import { MapWorkspace } from "./map/workspace.js";
 import { Player } from "./video/player.js";
 import { StatusBar } from "./ui/statusbar.js";
 import { EventList } from "./ui/eventlist.js";
@@ -50,14 +51,18 @@ async function main() {
 
   const focusAsset = (name) => {
     const a = state.assets.get(name);
-    if (a && a.telemetry) view.focus(a.telemetry.position.lat, a.telemetry.position.lon, 16);
+    if (!a || !a.telemetry) return;
+    view.focus(a.telemetry.position.lat, a.telemetry.position.lon, 16);
+    workspace.inspector.asset(name);
   };
   const focusObject = (id) => {
     const o = state.objects.get(id);
     if (!o) return;
     view.focus(o.fix.position.lat, o.fix.position.lon);
     events.select(id, false);
+    workspace.inspector.object(id);
   };
+  const workspace = new MapWorkspace(view, { api, state, settings, onMessage: message, onAsset: focusAsset });
 
   const assetsLayer = new AssetLayer(view, state, settings, focusAsset);
   new ObjectLayer(view, state, focusObject);
@@ -163,6 +168,7 @@ async function main() {
   }
 
   view.map.on("click", (ev) => {
+    if (workspace.click(ev.latlng)) return;
     if (zones.click(ev.latlng)) return;
     if (player.pointMode && selected) {
       setPointMode(false);
@@ -185,8 +191,11 @@ async function main() {
     asset: () => selected && focusAsset(selected.asset),
     acknowledge: () => alerts.acknowledgeOldest(),
     zone: () => zones.start(),
+    measure: () => workspace.measure.start(),
+    search: () => workspace.search.focus(),
     enter: () => (zones.drawing ? zones.finish() : events.focusSelected()),
     escape: () => {
+      workspace.escape();
       zones.cancel();
       setPointMode(false);
       player.drag = null;
@@ -312,7 +321,7 @@ async function main() {
     status.set("user", "info", `${api.user.username}: ${api.user.role}`);
     await api.discover();
     stream.start();
-    await load();
+    await Promise.all([workspace.load(), load()]);
     if (await zones.enable()) menu.zones.hidden = false;
     await alerts.enable();
     alerts.refreshCount();

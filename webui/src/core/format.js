@@ -1,5 +1,14 @@
 // Short human-readable formats for times, ages, distances, speeds and coordinates.
 
+import { formatPosition } from "./coords.js";
+
+let positionFormat = "dd";
+
+/** The coordinate format every position is shown in (one of coords.js FORMATS; from the settings). */
+export function setPositionFormat(format) {
+  positionFormat = format;
+}
+
 /** Milliseconds since the epoch of an ISO time (NaN when absent). */
 export function ms(iso) {
   return iso ? Date.parse(iso) : NaN;
@@ -29,10 +38,12 @@ export function heading(deg) {
   return typeof deg === "number" ? `${Math.round(deg) % 360}\u00b0` : "";
 }
 
+/** A position in the chosen format (MGRS, UTM, decimal or DMS). */
 export function latlon(lat, lon) {
-  return `${lat.toFixed(5)}, ${lon.toFixed(5)}`;
+  return formatPosition(lat, lon, positionFormat);
 }
 
 export function metres(m) {
-  return m >= 1000 ? `${(m / 1000).toFixed(1)} km` : `${Math.round(m)} m`;
+  if (m >= 10000) return `${(m / 1000).toFixed(1)} km`;
+  return m >= 1000 ? `${(m / 1000).toFixed(2)} km` : `${m.toFixed(m < 100 ? 1 : 0)} m`;
 }

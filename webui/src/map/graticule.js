@@ -18,7 +18,8 @@ function label(value, step, positive, negative) {
 export const Graticule = L.GridLayer.extend({
   options: { tileSize: 256, className: "graticule", maxZoom: 22 },
 
-  createTile(coords) {
+  /** Drawn at once; reported ready on the next frame unless the layer left the map meanwhile (base switched). */
+  createTile(coords, done) {
     const tile = document.createElement("canvas");
     const size = this.getTileSize();
     tile.width = size.x;
@@ -52,6 +53,7 @@ export const Graticule = L.GridLayer.extend({
       ctx.stroke();
       if (coords.x % 3 === 0 && y > 14) ctx.fillText(label(lat, step, "N", "S"), 3, y - 3);
     }
+    L.Util.requestAnimFrame(() => this._map && done(null, tile));
     return tile;
   },
 });

@@ -4,7 +4,7 @@
 import L from "./leaflet.js";
 import { clusterGroup } from "./cluster.js";
 import { ellipse } from "../core/geo.js";
-import { heading, speed } from "../core/format.js";
+import { heading, latlon, speed } from "../core/format.js";
 import { rendered } from "../core/probe.js";
 
 const GLYPH = { person: "P", vehicle: "V", vessel: "S", unknown: "?" };
@@ -25,7 +25,9 @@ function tooltipNode(o) {
   title.textContent = `${f.label} ${Math.round(f.score * 100)}%`;
   const info = document.createElement("div");
   info.textContent = `${f.asset}/${f.camera} \u00b7 ${f.source} ${f.object_id}`;
-  node.append(title, info);
+  const where = document.createElement("div");
+  where.textContent = latlon(f.position.lat, f.position.lon);
+  node.append(title, info, where);
   return node;
 }
 

@@ -1,7 +1,7 @@
-// The map: offline graticule base, optional tile server from the settings, overlays and focusing.
+// The map: its layer control (base layers come from layers.js), attribution, scale, overlays and focusing.
 
 import L from "./leaflet.js";
-import { Graticule } from "./graticule.js";
+import "./map.css";
 
 /** A text-only attribution control (the tile server's attribution is shown as text, never as HTML). */
 const TextAttribution = L.Control.extend({
@@ -28,36 +28,11 @@ export class MapView {
     const center = settings.get("mapCenter");
     this.map.setView(center || [0, 0], center ? settings.get("mapZoom") : 2);
     this.hasView = Boolean(center);
-    this.offline = new Graticule();
-    this.offline.addTo(this.map);
-    this.tiles = null;
     this.attribution = new TextAttribution();
     this.attribution.addTo(this.map);
     L.control.scale({ imperial: false, position: "bottomleft" }).addTo(this.map);
     this.control = L.control.layers({}, {}, { collapsed: true, position: "topright" }).addTo(this.map);
-    this.control.addBaseLayer(this.offline, "Offline grid");
-    this.setTiles(settings.get("tileUrl"));
-    settings.on("change", (changes) => {
-      if ("tileUrl" in changes || "tileAttribution" in changes || "tileMaxZoom" in changes) {
-        this.setTiles(settings.get("tileUrl"));
-      }
-    });
     this.highlight = null;
-  }
-
-  /** Use the tile server at `url` ({z}/{x}/{y} template) above the offline grid; "" for none. */
-  setTiles(url) {
-    if (this.tiles) {
-      this.control.removeLayer(this.tiles);
-      this.map.removeLayer(this.tiles);
-      this.tiles = null;
-    }
-    if (url) {
-      this.tiles = L.tileLayer(url, { maxZoom: this.settings.get("tileMaxZoom"), crossOrigin: true });
-      this.tiles.addTo(this.map);
-      this.control.addOverlay(this.tiles, "Tile server");
-    }
-    this.attribution.setText(url ? this.settings.get("tileAttribution") : "Offline grid");
   }
 
   overlay(layer, name, visible = true) {

@@ -2,6 +2,7 @@
 
 import { el, setText } from "../core/dom.js";
 import { age } from "../core/format.js";
+import { positionNode, setPosition } from "./positions.js";
 
 /** Telemetry older than this (ms) marks an online asset as stale. */
 export const STALE_MS = 10000;
@@ -31,13 +32,15 @@ export class AssetList {
     const health = el("span", { class: "asset-state" });
     const tel = el("span", { class: "asset-age" });
     const cams = el("div", { class: "asset-cams" });
+    const pos = positionNode(NaN, NaN);
     const li = el("li", { class: "asset", attrs: { "data-asset": a.name } },
-      el("div", { class: "asset-line" }, name, kind, health), el("div", { class: "asset-line" }, tel, cams));
+      el("div", { class: "asset-line" }, name, kind, health), el("div", { class: "asset-line" }, tel, cams),
+      el("div", { class: "asset-line" }, pos));
     li.addEventListener("click", (ev) => {
       if (ev.target.closest("button")) return;
       this.onFocus(a.name);
     });
-    const r = { li, kind, health, tel, cams, camKey: "" };
+    const r = { li, kind, health, tel, cams, pos, camKey: "" };
     this.rows.set(a.name, r);
     const names = [...this.rows.keys()].sort();
     const next = names[names.indexOf(a.name) + 1];
@@ -48,6 +51,7 @@ export class AssetList {
   update(a) {
     const r = this.rows.get(a.name) || this.row(a);
     setText(r.kind, a.status ? a.status.kind.replace("_", " ") : "");
+    if (a.telemetry) setPosition(r.pos, a.telemetry.position.lat, a.telemetry.position.lon);
     const cams = (a.status && a.status.cameras) || [];
     const key = cams.map((c) => `${c.camera}:${c.stream}`).join(",");
     if (key !== r.camKey) {

@@ -1,5 +1,6 @@
 // Dialogs: login, settings and keyboard help (native <dialog>, text only).
 
+import { FORMATS, FORMAT_NAMES } from "../core/coords.js";
 import { el } from "../core/dom.js";
 
 export const SHORTCUTS = [
@@ -14,6 +15,8 @@ export const SHORTCUTS = [
   ["a", "Focus the asset of the camera shown"],
   ["Shift+A", "Acknowledge the oldest open alert"],
   ["z", "Draw a new zone on the map (Enter finishes, Escape cancels)"],
+  ["m", "Measure: click two points for distance and true / magnetic bearing"],
+  ["g", "Go to: type MGRS, UTM, lat lon (decimal or DMS) or an asset name"],
   ["Escape", "Cancel drawing, leave point mode, close dialogs"],
 ];
 
@@ -53,7 +56,9 @@ export function loginDialog(api, onDone) {
 }
 
 const FIELDS = [
-  ["tileUrl", "Tile server URL ({z}/{x}/{y}; empty: offline grid only)", "text"],
+  ["coordinateFormat", "Coordinates shown as", "select", FORMATS.map((f) => [f, FORMAT_NAMES[f]])],
+  ["rangeRingsM", "Range rings (m, comma-separated)", "list"],
+  ["tileUrl", "Online tile server URL ({z}/{x}/{y}; offline layers need none)", "text"],
   ["tileAttribution", "Tile attribution", "text"],
   ["tileMaxZoom", "Tile server's highest zoom", "number"],
   ["groundAltM", "Ground altitude for footprints without home altitude (m)", "number"],
@@ -66,8 +71,11 @@ const FIELDS = [
 
 export function settingsDialog(settings) {
   const inputs = new Map();
-  const rows = FIELDS.map(([key, label, type]) => {
-    const input = el("input", { attrs: { name: key, type, step: type === "number" ? "any" : null, id: `set-${key}` } });
+  const rows = FIELDS.map(([key, label, type, options]) => {
+    const input = type === "select"
+      ? el("select", { attrs: { name: key, id: `set-${key}` } }, ...options.map(([v, t]) => el("option", { text: t, attrs: { value: v } })))
+      : el("input", { attrs: { name: key, type: type === "list" ? "text" : type, step: type === "number" ? "any" : null, id: `set-${key}` } });
+    input.dataset.kind = type;
     inputs.set(key, input);
     return el("label", { text: label }, input);
   });
@@ -78,13 +86,22 @@ export function settingsDialog(settings) {
     el("h2", { text: "Settings" }), ...rows, el("div", { class: "buttons" }, save, reset, close));
   const dialog = el("dialog", { class: "settings", attrs: { id: "settings" } }, form);
   const fill = () => {
-    for (const [key, input] of inputs) input.value = settings.get(key) ?? "";
+    for (const [key, input] of inputs) {
+      const value = settings.get(key);
+      input.value = Array.isArray(value) ? value.join(", ") : value ?? "";
+    }
   };
   form.addEventListener("submit", (ev) => {
     ev.preventDefault();
     const changes = {};
     for (const [key, input] of inputs) {
-      changes[key] = input.type === "number" ? Number(input.value) : input.value.trim();
+      const kind = input.dataset.kind;
+      if (kind === "list") {
+        const values = input.value.split(/[,\s]+/).map(Number).filter((v) => Number.isFinite(v) && v > 0);
+        changes[key] = values.length ? values.sort((a, b) => a - b).slice(0, 12) : settings.get(key);
+      } else {
+        changes[key] = kind === "number" ? Number(input.value) : input.value.trim();
+      }
     }
     settings.set(changes);
     dialog.close();

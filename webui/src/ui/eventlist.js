@@ -1,7 +1,8 @@
 // The event list: one row per object, newest first, filters by class, asset and time; click to focus.
 
 import { el, setText } from "../core/dom.js";
-import { age, clock, latlon } from "../core/format.js";
+import { age, clock } from "../core/format.js";
+import { positionNode, setPosition } from "./positions.js";
 import { rendered } from "../core/probe.js";
 
 export const MAX_ROWS = 300;
@@ -78,12 +79,13 @@ export class EventList {
     const glyph = el("span", { class: `ev-dot ev-${o.fix.label}` });
     const title = el("span", { class: "ev-title" });
     const meta = el("span", { class: "ev-meta" });
+    const pos = positionNode(o.fix.position.lat, o.fix.position.lon);
     const when = el("time", { class: "ev-time" });
     const li = el("li", { class: "event", attrs: { tabindex: "-1", "data-id": o.id } }, thumb, glyph,
-      el("div", { class: "ev-body" }, title, meta), when);
+      el("div", { class: "ev-body" }, title, meta, pos), when);
     li.addEventListener("click", () => this.select(o.id, true));
     if (this.snapshots.available && o.fix.snapshot !== false) this.snapshots.show(o.id, thumb);
-    return { li, title, meta, when };
+    return { li, title, meta, pos, when };
   }
 
   upsert(o) {
@@ -98,7 +100,8 @@ export class EventList {
     }
     const f = o.fix;
     setText(r.title, `${f.label} ${Math.round(f.score * 100)}%`);
-    setText(r.meta, `${f.asset}/${f.camera} \u00b7 ${latlon(f.position.lat, f.position.lon)} \u00b7 \u00b1${f.uncertainty.ce90_m.toFixed(0)} m`);
+    setText(r.meta, `${f.asset}/${f.camera} \u00b7 \u00b1${f.uncertainty.ce90_m.toFixed(0)} m`);
+    setPosition(r.pos, f.position.lat, f.position.lon);
     setText(r.when, clock(o.lastMs));
     r.when.title = age(o.lastMs);
     if (this.list.firstChild !== r.li) this.list.prepend(r.li);

@@ -33,6 +33,8 @@ export function bindKeys(actions) {
       a: actions.asset,
       A: actions.acknowledge,
       z: actions.zone,
+      m: actions.measure,
+      g: actions.search,
     };
     const fn = map[ev.key];
     if (!fn) return;
