@@ -31,10 +31,14 @@ def _cm_s(value: float) -> int:
 
 
 class MavlinkEncoder:
-    """The frames of one vehicle (system id) with its autopilot, gimbal and camera components."""
+    """The frames of one vehicle (system id) with its autopilot, gimbal and camera components.
 
-    def __init__(self, system_id: int = 1) -> None:
-        self._packer = MavlinkPacker(system_id)
+    ``packer``: share one with whatever else the vehicle sends (heartbeats, acks), so that each component
+    keeps one sequence counter.
+    """
+
+    def __init__(self, system_id: int = 1, packer: MavlinkPacker | None = None) -> None:
+        self._packer = packer if packer is not None else MavlinkPacker(system_id)
 
     def global_position_int(
         self,

@@ -76,6 +76,13 @@ class MavlinkPacker:
         return frame
 
 
+def datagram_messages(data: bytes) -> list[mavlink2.MAVLink_message]:
+    """The MAVLink messages of one datagram, parsed on their own (a damaged datagram cannot spoil the next)."""
+    parser = mavlink2.MAVLink(None)
+    parser.robust_parsing = True
+    return parser.parse_buffer(data) or []
+
+
 class FrameSplitter:
     """Cuts a raw MAVLink byte stream (UDP datagrams, serial bytes) into frames; skips what is not."""
 
