@@ -38,9 +38,13 @@ test: system-deps $(STAMP) webui  ## Run the whole test suite
 test-unit: $(STAMP)  ## Run the unit tests only
 	$(PY) -m pytest -q tests/unit
 
-lint: $(STAMP)  ## ruff check and format check
+lint: $(STAMP) webui/node_modules  ## ruff check, ruff format check, and ESLint over the web UI
 	$(VENV)/bin/ruff check .
 	$(VENV)/bin/ruff format --check .
+	cd webui && npm run --silent lint
+
+webui/node_modules: webui/package-lock.json
+	cd webui && npm ci --no-audit --no-fund
 
 format: $(STAMP)  ## Format the code
 	$(VENV)/bin/ruff format .

@@ -2,9 +2,10 @@
 
 Publishes, at 5 frames/s like the simulated UAV's analysis rate, each frame's Detections and its
 LocalizedObject fixes with capture_time = now, through a real Mosquitto, the back end (ingest, MongoDB
-protocol store, live stream over HTTP) and headless Chromium. The page stamps each render in
-window.__inusRendered on the animation frame after the DOM or canvas change; the latency is that
-stamp minus the capture time (one machine, one clock). Keys: capture_to_browser_* (the event marker on
+protocol store, live stream over HTTP) and headless Chromium. An observer the benchmark adds to the page
+(tests/e2e/observe.py) watches the DOM, where each marker, list row and overlay box carries its id and
+capture time, and stamps each change on the next animation frame; the latency is that stamp minus the
+capture time (one machine, one clock). Keys: capture_to_browser_* (the event marker on
 the map), capture_to_list_* (its row in the event list), capture_to_box_* (the detection boxes over the
 video, drawn as they arrive: no video delay in this run). Back-end batching and stream settings are
 the defaults.
@@ -30,15 +31,19 @@ if str(ROOT) not in sys.path:
     sys.path.insert(0, str(ROOT))
 
 from tests.e2e import messages as m  # noqa: E402
-from tests.e2e.harness import CHROMIUM, CHROMIUM_ARGS, PASSWORDS, WEBUI_DIST, start_platform, wait_until  # noqa: E402
+from tests.e2e.harness import CHROMIUM, CHROMIUM_ARGS, PASSWORDS, WEBUI_DIST, start_platform  # noqa: E402
+from tests.e2e.observe import RENDER_OBSERVER, renders  # noqa: E402
 from tests.fixtures.mongo import start_nx  # noqa: E402
 from tests.fixtures.mosquitto import start_dev_broker  # noqa: E402
+from tests.polling import wait_until  # noqa: E402
 
 logger = logging.getLogger(__name__)
 
 ASSET, CAMERA = "uav1", "eo"
 FPS = 5.0
 OBJECTS = 3
+SPACING_DEG = 0.003
+"""Objects 330 m apart: far enough at the workstation's first zoom that none is hidden in a cluster."""
 
 
 def percentile(values: list[float], q: float) -> float:
@@ -84,6 +89,7 @@ def run(frames: int) -> dict[str, Any]:
                 browser = pw.chromium.launch(executable_path=CHROMIUM, args=CHROMIUM_ARGS, headless=True)
                 page = browser.new_page(viewport={"width": 1600, "height": 900})
                 page.add_init_script("localStorage.setItem('inus.settings', JSON.stringify({videoDelayMs: 0}))")
+                page.add_init_script(RENDER_OBSERVER)
                 page.goto(platform.url + "/")
                 page.fill("#login-user", "officer")
                 page.fill("#login-pass", PASSWORDS["officer"])
@@ -103,14 +109,12 @@ def run(frames: int) -> dict[str, Any]:
                     boxes[("det:e2e", capture_ms)] = now.timestamp() * 1000
                     for k in range(OBJECTS):
                         oid = f"bench-{k}"
-                        lat = m.HOME[0] + 0.001 * k + 0.00001 * seq
+                        lat = m.HOME[0] + SPACING_DEG * k + 0.00001 * seq
                         platform.publish(m.fix(ASSET, CAMERA, oid, lat, m.HOME[1], seq=seq, capture_time=now))
                         fixes[(oid, capture_ms)] = now.timestamp() * 1000
-                wait_until(
-                    lambda: page.evaluate("window.__inusRendered.length") >= len(fixes) + len(boxes), timeout=5.0
-                )
+                wait_until(lambda: len(renders(page)) >= len(fixes) + len(boxes), timeout=5.0)
                 time.sleep(0.5)
-                records: list[dict[str, Any]] = page.evaluate("window.__inusRendered.slice()")
+                records = renders(page)
                 heap = page.evaluate("performance.memory ? performance.memory.usedJSHeapSize : null")
                 browser.close()
         finally:

@@ -12,6 +12,7 @@ import pytest
 from shared.contracts import topics
 from tests.e2e import messages as m
 from tests.e2e.harness import CHROMIUM, CHROMIUM_ARGS, WEBUI_DIST, Platform, artifacts_dir, start_platform
+from tests.e2e.observe import RENDER_OBSERVER
 from tests.fixtures.mosquitto import DevBroker
 
 ASSET, CAMERA = "uav1", "eo"
@@ -63,6 +64,7 @@ class Session:
 
     def __init__(self, browser: Any, platform: Platform, role: str) -> None:
         self.context = browser.new_context(viewport={"width": 1600, "height": 900})
+        self.context.add_init_script(RENDER_OBSERVER)
         self.page = self.context.new_page()
         self.errors: list[str] = []
         self.page.on("console", lambda m: self.errors.append(m.text) if m.type == "error" else None)

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import math
 import time
 from pathlib import Path
 from typing import Any
@@ -16,17 +17,14 @@ from shared.contracts.topics import CommandKind
 from tests.e2e import messages as m
 from tests.e2e.conftest import ASSET, CAMERA, OFFLINE_ASSET, Session
 from tests.e2e.harness import Platform
+from tests.e2e.observe import map_centre, marker_centre, overlay_items, renders, video_state
 from tests.polling import wait_until
 
 pytestmark = pytest.mark.browser
 
 
-def rendered(page: Any, kind: str, ident: str) -> list[dict[str, Any]]:
-    """Render records of the page's probe (window.__inusRendered) for one kind and id."""
-    records: list[dict[str, Any]] = page.evaluate(
-        "([k, i]) => window.__inusRendered.filter((r) => r.kind === k && r.id === i)", [kind, ident]
-    )
-    return records
+def distance(p: tuple[float, float], q: tuple[float, float]) -> float:
+    return math.hypot(p[0] - q[0], p[1] - q[1])
 
 
 def status_classes(page: Any, key: str) -> str:
@@ -48,10 +46,12 @@ def test_event_shows_in_list_and_on_map_within_2s(platform: Platform, page: Any)
     platform.publish(m.fix(ASSET, CAMERA, "walker-1", lat, lon))
     page.wait_for_selector("#event-list li[data-id='walker-1']", timeout=2000)
     listed = time.time() - sent
-    markers = wait_until(lambda: rendered(page, "marker", "walker-1"), timeout=2.0)
+    markers = wait_until(lambda: renders(page, "marker", "walker-1"), timeout=2.0)
     assert markers, "no marker rendered"
     assert markers[0]["at_ms"] / 1000 - sent < 2.0
     assert listed < 2.0
+    rows = wait_until(lambda: renders(page, "list", "walker-1"), timeout=2.0)
+    assert rows and rows[0]["at_ms"] / 1000 - sent < 2.0
     assert page.locator("#event-list li[data-id='walker-1'] .ev-title").inner_text() == "person 87%"
 
 
@@ -59,11 +59,14 @@ def test_clicking_an_event_centres_the_map_on_it(platform: Platform, page: Any, 
     lat, lon = m.HOME[0] - 0.0042, m.HOME[1] + 0.0057
     platform.publish(m.fix(ASSET, CAMERA, "car-7", lat, lon, label=m.ObjectClass.VEHICLE, speed=8.4, heading=72.0))
     page.wait_for_selector("#event-list li[data-id='car-7']", timeout=2000)
-    before = page.evaluate("(() => { const c = window.__inus.map.getCenter(); return [c.lat, c.lng]; })()")
-    assert abs(before[0] - lat) + abs(before[1] - lon) > 1e-3
+    before = marker_centre(page, "car-7")
+    assert before is None or distance(before, map_centre(page)) > 20.0  # not yet in the middle
     page.click("#event-list li[data-id='car-7']")
-    centre = page.evaluate("(() => { const c = window.__inus.map.getCenter(); return [c.lat, c.lng]; })()")
-    assert centre == pytest.approx([lat, lon], abs=1e-6)
+    # the map centres on the object: its marker sits in the middle of the map (to the rounded pixel)
+    centred = wait_until(
+        lambda: (c := marker_centre(page, "car-7")) is not None and distance(c, map_centre(page)) <= 1.0, timeout=2.0
+    )
+    assert centred, (marker_centre(page, "car-7"), map_centre(page))
     assert "selected" in (page.get_attribute("#event-list li[data-id='car-7']", "class") or "")
     page.screenshot(path=str(artifacts / "focus-event.png"))
 
@@ -71,13 +74,9 @@ def test_clicking_an_event_centres_the_map_on_it(platform: Platform, page: Any, 
 def test_video_plays_frames_from_whep(platform: Platform, page: Any) -> None:
     page.select_option("#camera-select", f"{ASSET}/{CAMERA}")
     playing = wait_until(
-        lambda: page.evaluate(
-            "(() => { const v = document.querySelector('video.video'); const s = window.__inus.player.stats();"
-            " return v.currentTime > 0 && s.frames >= 10 && v.videoWidth === 640 ? s : null; })()"
-        ),
-        timeout=15.0,
+        lambda: (v := video_state(page))["time"] > 0 and v["frames"] >= 10 and v["width"] == 640, timeout=15.0
     )
-    assert playing, page.evaluate("window.__inus.player.stats()")
+    assert playing, video_state(page)
     assert "status-ok" in status_classes(page, "video")
 
 
@@ -110,8 +109,9 @@ def test_drawing_a_box_starts_tracking_and_the_track_is_drawn(platform: Platform
         tracked = BBox(x1=box["x1"] + shift, y1=box["y1"], x2=box["x2"] + shift, y2=box["y2"])
         platform.publish(m.track(ASSET, CAMERA, "t-1", seq, tracked, command_id=command["id"]))
         time.sleep(0.08)
-    drawn = wait_until(lambda: rendered(page, "box", "track:t-1"), timeout=3.0)
-    assert drawn, page.evaluate("window.__inus.player.stats()")
+    drawn = wait_until(lambda: renders(page, "box", "track:t-1"), timeout=3.0)
+    assert drawn, overlay_items(page)
+    assert any(i["id"] == "track:t-1" and "track t-1" in i["text"] for i in overlay_items(page))
     page.wait_for_selector("[data-key='track:t-1'].status-ok", timeout=2000)
     page.screenshot(path=str(artifacts / "tracking.png"))
 
@@ -125,18 +125,25 @@ def test_zoom_menu_and_point_mode_send_commands(platform: Platform, page: Any, a
     page.select_option("#zoom-select", "4")
     zoom = json.loads(listener.until(zoom_topic, timeout_s=5.0)[-1].payload)
     assert zoom["zoom"] == 4.0
+    # two objects about 110 m apart; the officer clicks the map halfway between their markers
+    a, b = (m.HOME[0] + 0.0100, m.HOME[1] + 0.0100), (m.HOME[0] + 0.0105, m.HOME[1] + 0.0112)
+    platform.publish(m.fix(ASSET, CAMERA, "point-a", *a))
+    platform.publish(m.fix(ASSET, CAMERA, "point-b", *b))
+    page.click("#event-list li[data-id='point-a']", timeout=5000)
+    ends = wait_until(
+        lambda: (pa := marker_centre(page, "point-a")) and (pb := marker_centre(page, "point-b")) and (pa, pb),
+        timeout=2.0,
+    )
+    assert ends, "both markers on the map"
+    (xa, ya), (xb, yb) = ends
+    assert distance((xa, ya), (xb, yb)) > 60.0
     page.keyboard.press("p")
     assert page.get_attribute("#point-mode", "aria-pressed") == "true"
-    box = page.locator("#map").bounding_box()
-    assert box is not None
-    x, y = box["x"] + box["width"] / 2 + 40, box["y"] + box["height"] / 2 - 30
-    expected = page.evaluate(
-        "([x, y]) => { const p = window.__inus.map.containerPointToLatLng([x, y]); return [p.lat, p.lng]; }",
-        [x - box["x"], y - box["y"]],
-    )
-    page.mouse.click(x, y)
+    page.mouse.click((xa + xb) / 2, (ya + yb) / 2)
     point = json.loads(listener.until(point_topic, timeout_s=5.0)[-1].payload)
-    assert [point["location"]["lat"], point["location"]["lon"]] == pytest.approx(expected, abs=1e-6)
+    # markers sit on whole pixels: halfway is within half a pixel (< 0.5 m at the focus zoom, 17)
+    expected = [(a[0] + b[0]) / 2, (a[1] + b[1]) / 2]
+    assert [point["location"]["lat"], point["location"]["lon"]] == pytest.approx(expected, abs=1e-5)
     assert point["pixel"] is None
     assert page.get_attribute("#point-mode", "aria-pressed") == "false"
     page.keyboard.press("?")

@@ -56,7 +56,7 @@ export class Settings extends Emitter {
     } catch {
       this.deployment = {};
     }
-    let saved = {};
+    let saved;
     try {
       saved = JSON.parse(localStorage.getItem(KEY) || "{}");
     } catch {

@@ -140,6 +140,30 @@ export class State extends Emitter {
     this.emit("zone-removed", id);
   }
 
+  /** The asset called `name`, or undefined (unlike `asset()`, which creates it). */
+  getAsset(name) {
+    return this.assets.get(name);
+  }
+
+  /** Every known asset, in the order first heard. */
+  allAssets() {
+    return [...this.assets.values()];
+  }
+
+  /** The object (event) `id` with its newest fix and trajectory, or undefined. */
+  getObject(id) {
+    return this.objects.get(id);
+  }
+
+  /** The most recently updated track of `asset`/`camera` that is not stopped, or null. */
+  newestLiveTrack(asset, camera) {
+    let newest = null;
+    for (const t of this.tracks.values()) {
+      if (t.asset === asset && t.camera === camera && t.state !== "stopped") newest = t;
+    }
+    return newest;
+  }
+
   /** Cameras of every asset as {asset, camera, info}. */
   cameras() {
     const out = [];

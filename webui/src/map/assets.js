@@ -5,6 +5,8 @@ import { footprint, heightAboveGround, verticalFov } from "../core/geo.js";
 import { age } from "../core/format.js";
 
 const SVG = "http://www.w3.org/2000/svg";
+/** A camera's footprint is redrawn from frame poses at most this often (ms); frames come at 5 a second. */
+export const FOOTPRINT_MIN_MS = 500;
 const SHAPES = {
   uav: "M12 2 L19 20 L12 16 L5 20 Z",
   usv: "M12 2 L17 9 L17 21 L7 21 L7 9 Z",
@@ -44,15 +46,19 @@ export class AssetLayer {
     this.footprints = L.layerGroup();
     this.byAsset = new Map();
     this.cameraPoses = new Map();
+    this.poseDrawnAt = new Map();
     view.overlay(this.footprints, "Camera footprints");
     view.overlay(this.markers, "Assets");
     state.on("asset", (a) => this.update(a));
   }
 
-  /** A frame's pose (from a Detections message) for one camera: newest wins. */
-  framePose(frame) {
+  /** A frame's pose (from a Detections message) for one camera: newest wins, drawn at most every FOOTPRINT_MIN_MS. */
+  framePose(frame, now = performance.now()) {
     if (!frame.pose) return;
-    this.cameraPoses.set(`${frame.asset}/${frame.camera}`, frame.pose);
+    const key = `${frame.asset}/${frame.camera}`;
+    if (now - (this.poseDrawnAt.get(key) ?? -Infinity) < FOOTPRINT_MIN_MS) return;
+    this.poseDrawnAt.set(key, now);
+    this.cameraPoses.set(key, frame.pose);
     const a = this.state.assets.get(frame.asset);
     if (a) this.drawFootprints(a);
   }

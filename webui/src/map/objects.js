@@ -5,16 +5,21 @@ import L from "./leaflet.js";
 import { clusterGroup } from "./cluster.js";
 import { ellipse } from "../core/geo.js";
 import { heading, speed } from "../core/format.js";
-import { rendered } from "../core/probe.js";
 
 const GLYPH = { person: "P", vehicle: "V", vessel: "S", unknown: "?" };
 export const MAX_ELLIPSES = 150;
 export const MAX_LINES = 150;
 
-function markerIcon(label) {
+/** The marker's glyph: it carries the object's id and the capture time of the fix it stands at. */
+function glyphNode(id, label) {
   const node = document.createElement("div");
   node.className = "ev-glyph";
+  node.dataset.id = id;
   node.textContent = GLYPH[label] || "?";
+  return node;
+}
+
+function markerIcon(node, label) {
   return L.divIcon({ html: node, className: `ev-marker ev-${label}`, iconSize: [22, 22], iconAnchor: [11, 11] });
 }
 
@@ -49,16 +54,18 @@ export class ObjectLayer {
     const at = [f.position.lat, f.position.lon];
     let e = this.byId.get(o.id);
     if (!e) {
-      const marker = L.marker(at, { icon: markerIcon(f.label), keyboard: false });
+      const glyph = glyphNode(o.id, f.label);
+      const marker = L.marker(at, { icon: markerIcon(glyph, f.label), keyboard: false });
       marker.on("click", () => this.onSelect(o.id));
-      e = { marker, label: f.label, ellipse: null, line: null, tip: null };
+      e = { marker, glyph, label: f.label, ellipse: null, line: null, tip: null };
       this.byId.set(o.id, e);
       marker.bindTooltip(() => tooltipNode(o), { direction: "top", offset: [0, -10] });
       this.cluster.addLayer(marker);
     } else {
       if (f.label !== e.label) {
         e.label = f.label;
-        e.marker.setIcon(markerIcon(f.label));
+        e.glyph = glyphNode(o.id, f.label);
+        e.marker.setIcon(markerIcon(e.glyph, f.label));
       }
       e.marker.setLatLng(at);
       this.byId.delete(o.id);
@@ -67,7 +74,7 @@ export class ObjectLayer {
     this.drawEllipse(e, f);
     if (o.points.length >= 2) this.drawLine(e, o);
     this.trim();
-    rendered("marker", o.id, Date.parse(f.capture_time));
+    e.glyph.dataset.captureTime = f.capture_time;
   }
 
   drawEllipse(e, f) {

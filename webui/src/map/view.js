@@ -66,6 +66,15 @@ export class MapView {
     return layer;
   }
 
+  /** `fn({lat, lon})` for each click on the map (not on a marker or shape that takes clicks). */
+  onClick(fn) {
+    this.map.on("click", (ev) => fn({ lat: ev.latlng.lat, lon: ev.latlng.lng }));
+  }
+
+  onDoubleClick(fn) {
+    this.map.on("dblclick", () => fn());
+  }
+
   /** Centre on a point (without animation, so it is there at once) and ring it for a few seconds. */
   focus(lat, lon, zoom) {
     const z = Math.max(this.map.getZoom(), zoom || 17);

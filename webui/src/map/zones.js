@@ -1,4 +1,4 @@
-// Zones (issue 9): GeoJSON polygons drawn, edited and deleted on the map through the REST API.
+// Zones: GeoJSON polygons drawn, edited and deleted on the map through the REST API.
 
 import L from "./leaflet.js";
 import { el } from "../core/dom.js";
@@ -26,6 +26,7 @@ export class ZoneLayer {
     this.drawing = null;
     this.editing = null;
     this.enabled = false;
+    this.shown = false;
     state.on("zone", (z) => this.draw(z));
     state.on("zone-removed", (id) => this.erase(id));
   }
@@ -33,7 +34,8 @@ export class ZoneLayer {
   async enable() {
     this.enabled = this.api.has("/zones");
     if (!this.enabled) return false;
-    this.view.overlay(this.group, "Zones");
+    if (!this.shown) this.view.overlay(this.group, "Zones");
+    this.shown = true;
     try {
       const page = await this.api.get("/zones");
       for (const z of page.items || []) this.state.applyZone(z);
@@ -74,10 +76,15 @@ export class ZoneLayer {
     this.onMessage("Click the zone's corners; Enter or double-click to save, Escape to cancel");
   }
 
-  /** A map click while drawing: returns whether it was used. */
-  click(latlng) {
+  /** Whether a zone is being drawn (Enter finishes it). */
+  get isDrawing() {
+    return this.drawing !== null;
+  }
+
+  /** A map click at `{lat, lon}` while drawing adds a corner: returns whether it was used. */
+  click({ lat, lon }) {
     if (!this.drawing) return false;
-    this.drawing.points.push(latlng);
+    this.drawing.points.push(L.latLng(lat, lon));
     this.drawing.line.setLatLngs(this.drawing.points);
     return true;
   }

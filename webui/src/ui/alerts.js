@@ -1,4 +1,4 @@
-// Alerts (issue 9): a live list with acknowledge; shown only where the back end has the routes.
+// Alerts: a live list with acknowledge; shown only where the back end has the routes.
 
 import { el, setText } from "../core/dom.js";
 import { clock, ms } from "../core/format.js";
@@ -23,6 +23,7 @@ export function alertText(a) {
 }
 
 export class AlertPanel {
+  /** `onFocus(alert)`: the officer picked an alert; `onChange(open)`: the count of open alerts changed. */
   constructor(root, api, state, { onFocus, onChange }) {
     this.api = api;
     this.state = state;
@@ -83,6 +84,11 @@ export class AlertPanel {
     this.refreshCount();
   }
 
+  /** Whether the user may acknowledge (officer or admin): the buttons follow. */
+  setCommand(allowed) {
+    for (const r of this.rows.values()) r.btn.disabled = !allowed;
+  }
+
   openAlerts() {
     return [...this.state.alerts.values()].filter(isOpen);
   }
@@ -90,7 +96,7 @@ export class AlertPanel {
   refreshCount() {
     const n = this.openAlerts().length;
     setText(this.count, String(n));
-    this.onChange(n);
+    if (this.enabled) this.onChange(n);
   }
 
   async acknowledge(id) {

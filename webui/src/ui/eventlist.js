@@ -2,7 +2,6 @@
 
 import { el, setText } from "../core/dom.js";
 import { age, clock, latlon } from "../core/format.js";
-import { rendered } from "../core/probe.js";
 
 export const MAX_ROWS = 300;
 const WINDOWS = [
@@ -100,11 +99,11 @@ export class EventList {
     setText(r.title, `${f.label} ${Math.round(f.score * 100)}%`);
     setText(r.meta, `${f.asset}/${f.camera} \u00b7 ${latlon(f.position.lat, f.position.lon)} \u00b7 \u00b1${f.uncertainty.ce90_m.toFixed(0)} m`);
     setText(r.when, clock(o.lastMs));
+    if (Number.isFinite(o.lastMs)) r.when.dateTime = new Date(o.lastMs).toISOString();
     r.when.title = age(o.lastMs);
     if (this.list.firstChild !== r.li) this.list.prepend(r.li);
     this.rows.delete(o.id);
     this.rows.set(o.id, r);
-    rendered("list", o.id, o.lastMs);
   }
 
   trim() {

@@ -3,6 +3,17 @@
 import { el } from "../core/dom.js";
 
 export const ZOOMS = [1, 1.5, 2, 3, 4, 6, 8, 12, 16, 24, 30];
+/** The zoom level `dir` steps (1 in, -1 out) from `z` among ZOOMS (from the nearest level). */
+export function nextZoom(z, dir) {
+  const i = ZOOMS.indexOf(nearestZoom(z));
+  return ZOOMS[Math.min(ZOOMS.length - 1, Math.max(0, i + dir))];
+}
+
+/** The level of ZOOMS nearest to `z`. */
+export function nearestZoom(z) {
+  return ZOOMS.reduce((a, b) => (Math.abs(b - z) < Math.abs(a - z) ? b : a));
+}
+
 export const TRACKERS = ["CSRT", "KCF", "MIL", "MOSSE", "MedianFlow", "Boosting", "TLD", "GOTURN", "DaSiamRPN", "Nano", "ViT"];
 
 export class TopMenu {
@@ -34,6 +45,7 @@ export class TopMenu {
     help.addEventListener("click", () => handlers.help());
     const logout = el("button", { text: "Log out", attrs: { type: "button", id: "logout" } });
     logout.addEventListener("click", () => handlers.logout());
+    this.commands = [this.zoom, this.tracker, this.point, this.stop, this.zones];
     root.append(
       el("span", { class: "brand", text: "INUS" }),
       el("label", { class: "menu-item", text: "Camera " }, this.camera),
@@ -58,15 +70,26 @@ export class TopMenu {
     this.camera.value = selected || "";
   }
 
+  /** Show zoom `z` (the nearest of the menu's levels); a value that is not a number changes nothing. */
   setZoom(z) {
     if (typeof z !== "number") return;
-    const nearest = ZOOMS.reduce((a, b) => (Math.abs(b - z) < Math.abs(a - z) ? b : a));
-    this.zoom.value = String(nearest);
+    this.zoom.value = String(nearestZoom(z));
   }
 
+  /** The zoom level shown. */
+  get zoomLevel() {
+    return Number(this.zoom.value);
+  }
+
+  /** The logged-in user; the command controls are enabled only when they `mayCommand`. */
   setUser(user, mayCommand) {
     this.user.textContent = user ? `${user.username} (${user.role})` : "";
-    for (const c of document.querySelectorAll(".cmd")) c.disabled = !mayCommand;
+    for (const c of this.commands) c.disabled = !mayCommand;
+  }
+
+  /** Show the "New zone" button (where the back end has zones). */
+  showZones(on) {
+    this.zones.hidden = !on;
   }
 
   setPointMode(on) {

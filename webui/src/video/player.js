@@ -4,7 +4,6 @@ import { BoxTimeline } from "../core/timeline.js";
 import { contentRect, dragToBox, toDisplay, toImage } from "../core/scale.js";
 import { backoff } from "../core/sse.js";
 import { el, setText } from "../core/dom.js";
-import { rendered } from "../core/probe.js";
 import { WhepSession } from "./whep.js";
 
 const COLOURS = { person: "#ffb020", vehicle: "#3fb6ff", vessel: "#38e0b0", unknown: "#d0d6de" };
@@ -19,7 +18,9 @@ export class Player {
     this.onState = onState || (() => {});
     this.video = el("video", { class: "video", attrs: { autoplay: true, muted: true, playsinline: true } });
     this.video.muted = true;
-    this.canvas = el("canvas", { class: "overlay" });
+    // The canvas's fallback content names what is drawn on it (for assistive technology and automation).
+    this.described = el("ul", { class: "overlay-items" });
+    this.canvas = el("canvas", { class: "overlay", attrs: { "aria-label": "Boxes over the video" } }, this.described);
     this.caption = el("div", { class: "video-caption", text: "No camera selected" });
     this.root = el("div", { class: "player" }, this.video, this.canvas, this.caption);
     root.append(this.root);
@@ -34,9 +35,7 @@ export class Player {
     this.canCommand = false;
     this.pointMode = false;
     this.drag = null;
-    this.drawn = new Set();
-    this.frames = 0;
-    this.syncSource = "none";
+    this.drawn = new Map();
     this.bindPointer();
     this.loop();
     settings.on("change", (c) => {
@@ -142,9 +141,16 @@ export class Player {
     this.root.classList.toggle("readonly", !allowed);
   }
 
+  /** Point mode on or off (never on for a user who may not command); returns whether it is on. */
   setPointMode(on) {
     this.pointMode = on && this.canCommand;
     this.root.classList.toggle("point-mode", this.pointMode);
+    return this.pointMode;
+  }
+
+  /** Drop a box being drawn (Escape). */
+  cancelDrag() {
+    this.drag = null;
   }
 
   /** Size of the camera image that boxes are in (CameraInfo), else the decoded video size. */
@@ -209,20 +215,16 @@ export class Player {
   frameTime(now, metadata) {
     const offset = this.settings.get("clockOffsetMs");
     if (metadata && typeof metadata.captureTime === "number" && metadata.captureTime > 0) {
-      this.syncSource = "captureTime";
       return performance.timeOrigin + metadata.captureTime + offset;
     }
     if (metadata && typeof metadata.receiveTime === "number" && metadata.receiveTime > 0) {
-      this.syncSource = "receiveTime";
       return performance.timeOrigin + metadata.receiveTime + offset;
     }
-    this.syncSource = "clock";
     return Date.now() - this.settings.get("videoDelayMs") + offset;
   }
 
   loop() {
     const onFrame = (now, metadata) => {
-      this.frames += 1;
       this.frameMs = this.frameTime(now, metadata);
       this.lastFrameAt = performance.now();
       this.draw(this.frameMs);
@@ -244,11 +246,14 @@ export class Player {
     const dpr = window.devicePixelRatio || 1;
     ctx.setTransform(dpr, 0, 0, dpr, 0, 0);
     ctx.clearRect(0, 0, this.canvas.width, this.canvas.height);
-    if (!this.current) return;
+    if (!this.current) {
+      this.describe([]);
+      return;
+    }
     const f = this.frameSize();
     const rect = this.rect();
     const hold = this.settings.get("boxHoldMs");
-    const seen = new Set();
+    const shown = [];
     let seq = null;
     for (const e of this.timeline.at(frameMs, hold, this.settings.get("boxLeadMs"))) {
       const track = e.item.kind === "track";
@@ -262,11 +267,9 @@ export class Player {
         ctx.fillText(b.text, d.x + 2, Math.max(12, d.y - 4));
       }
       if (typeof e.item.seq === "number") seq = Math.max(seq ?? 0, e.item.seq);
-      const id = `${e.key}@${e.captureMs}`;
-      seen.add(id);
-      if (!this.drawn.has(id)) rendered("box", e.key, e.captureMs);
+      shown.push(e);
     }
-    this.drawn = seen;
+    this.describe(shown);
     this.frameSeq = seq;
     if (this.drag) {
       const { a, b } = this.drag;
@@ -278,15 +281,30 @@ export class Player {
     }
   }
 
-  /** What the tests and the status bar read. */
-  stats() {
-    return {
-      camera: this.current ? this.current.key : null,
-      frames: this.frames,
-      videoWidth: this.video.videoWidth,
-      videoHeight: this.video.videoHeight,
-      syncSource: this.syncSource,
-      boxes: this.timeline.size,
-    };
+  /**
+   * Keep the canvas's fallback list in step with the boxes drawn (`shown`: timeline entries): one item per
+   * key, carrying the key and the capture time of the boxes on screen; changed only when they change.
+   */
+  describe(shown) {
+    const keys = new Set();
+    for (const e of shown) {
+      keys.add(e.key);
+      let d = this.drawn.get(e.key);
+      if (!d) {
+        d = { li: el("li", { dataset: { id: e.key } }), captureMs: NaN };
+        this.drawn.set(e.key, d);
+        this.described.append(d.li);
+      }
+      if (d.captureMs !== e.captureMs) {
+        d.captureMs = e.captureMs;
+        d.li.dataset.captureTime = new Date(e.captureMs).toISOString();
+        setText(d.li, e.item.boxes.map((b) => b.text).join("; "));
+      }
+    }
+    for (const [key, d] of this.drawn) {
+      if (keys.has(key)) continue;
+      d.li.remove();
+      this.drawn.delete(key);
+    }
   }
 }

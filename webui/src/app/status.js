@@ -1,0 +1,76 @@
+// What the status bar says about the back end, the user, assets, tracks, video, alerts and commands.
+
+import { assetHealth } from "../ui/assetlist.js";
+
+/** How long a stopped track's box stays in the status bar (ms). */
+export const TRACK_GONE_MS = 30000;
+
+/** Level and text of an asset's box: red when offline or one of its cameras' streams stalled or failed. */
+export function assetLine(a, now = Date.now()) {
+  const h = assetHealth(a, now);
+  const level = h === "online" ? "ok" : h === "offline" ? "alert" : "info";
+  const stalled = ((a.status && a.status.cameras) || []).filter((c) => c.stream === "stalled" || c.stream === "failed");
+  const text = stalled.length && h === "online" ? `${a.name}: video ${stalled[0].stream}` : `${a.name}: ${h}`;
+  return { level: level === "alert" || stalled.length > 0 ? "alert" : level, text };
+}
+
+/** Level and text of the live stream's state ("open", "retrying" after `delayMs`, "closed", ...). */
+export function streamLine(s, delayMs) {
+  const level = s === "open" ? "ok" : s === "closed" ? "info" : "alert";
+  if (s === "open") return { level, text: "Back end" };
+  if (s === "retrying") return { level, text: `Back end: retry in ${Math.round(delayMs / 1000)} s` };
+  return { level, text: `Back end: ${s}` };
+}
+
+export class StatusReport {
+  /** `bar`: the StatusBar the lines go to. */
+  constructor(bar) {
+    this.bar = bar;
+    this.trackTimers = new Map();
+  }
+
+  asset(a) {
+    const { level, text } = assetLine(a);
+    this.bar.set(`asset:${a.name}`, level, text, (a.status && a.status.reason) || "");
+  }
+
+  /** A track's state; a stopped track's box goes after TRACK_GONE_MS. */
+  track(t) {
+    const key = `track:${t.id}`;
+    const level = t.state === "lost" ? "alert" : t.state === "stopped" ? "info" : "ok";
+    this.bar.set(key, level, `Track ${t.id}: ${t.state}`, `${t.asset}/${t.camera} ${t.tracker || ""}`);
+    clearTimeout(this.trackTimers.get(t.id));
+    this.trackTimers.delete(t.id);
+    if (t.state === "stopped") {
+      this.trackTimers.set(t.id, setTimeout(() => this.trackGone(t), TRACK_GONE_MS));
+    }
+  }
+
+  trackGone(t) {
+    clearTimeout(this.trackTimers.get(t.id));
+    this.trackTimers.delete(t.id);
+    this.bar.remove(`track:${t.id}`);
+  }
+
+  stream(s, delayMs) {
+    const { level, text } = streamLine(s, delayMs);
+    this.bar.set("backend", level, text);
+  }
+
+  /** The player's state for camera `key`: "playing", "retrying", "connecting", "no-video". */
+  video(key, s) {
+    this.bar.set("video", s === "playing" ? "ok" : s === "retrying" ? "alert" : "info", `Video ${key}: ${s}`);
+  }
+
+  alerts(open) {
+    this.bar.set("alerts", open ? "alert" : "ok", open ? `${open} alert${open > 1 ? "s" : ""}` : "No alerts");
+  }
+
+  user(u) {
+    this.bar.set("user", "info", `${u.username}: ${u.role}`);
+  }
+
+  command(level, text, detail) {
+    this.bar.set("command", level, text, detail);
+  }
+}
