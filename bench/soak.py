@@ -77,7 +77,7 @@ def thermal_frames(count: int, seed: int = 7) -> list[bytes]:
 
 def scan_views() -> dict[str, np.ndarray]:
     """One simulated harbour pair's points per USV (simulated once, replayed)."""
-    from services.usv_fusion.simdata import simulate
+    from evaluation.usv_fusion.simdata import simulate
 
     pair = simulate(990_777, "calm", 8)
     return {usv: view.points.astype(np.float32) for usv, view in zip(USVS, pair.views, strict=True)}

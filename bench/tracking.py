@@ -26,13 +26,13 @@ from typing import Any
 import cv2
 import numpy as np
 
-from services.tracking import synthetic
+from evaluation.tracking import synthetic
+from evaluation.tracking.evaluate import eval_mot, eval_mot_sequence, track_detections
+from evaluation.tracking.sequences import load_mot_sequence
 from services.tracking.boxes import Detection
 from services.tracking.config import TrackingSettings
 from services.tracking.egomotion import EgoMotionConfig
-from services.tracking.evaluation import eval_mot, eval_mot_sequence, track_detections
 from services.tracking.mot import MotConfig
-from services.tracking.sequences import load_mot_sequence
 from services.tracking.service import TrackingService
 from services.tracking.trackers import BUILTIN_KINDS, TrackerKind, parse_kind
 from shared.bus.delivery import decode

@@ -24,9 +24,9 @@ from datetime import timedelta
 
 import numpy as np
 
+from evaluation.usv_fusion.simdata import simulate
 from services.usv_fusion.config import FusionSettings
 from services.usv_fusion.service import FusionService
-from services.usv_fusion.simdata import simulate
 from shared.bus.delivery import decode
 from shared.contracts import topics
 from shared.contracts.usv import LidarScanHeader, encode_scan

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import argparse
 from collections.abc import Mapping
 from pathlib import Path
 
@@ -51,3 +52,28 @@ def render(
     if unused:
         raise ValueError(f"the template never sets {sorted(unused)}")
     return "\n".join(out) + "\n"
+
+
+def _port_map(text: str) -> tuple[int, int]:
+    template, sep, port = text.partition("=")
+    if not sep or not template.isdigit() or not port.isdigit():
+        raise argparse.ArgumentTypeError(f"a port mapping is TEMPLATE_PORT=PORT, not {text!r}")
+    return int(template), int(port)
+
+
+def main(argv: list[str] | None = None) -> int:
+    """``python -m broker.conf``: write a rendered template (what the local stack starts Mosquitto with)."""
+    parser = argparse.ArgumentParser(description=__doc__)
+    parser.add_argument("--template", choices=("development", "production"), default="development")
+    parser.add_argument("--port", type=_port_map, action="append", required=True, help="TEMPLATE_PORT=PORT")
+    parser.add_argument("--host", help="bind every listener to this address")
+    parser.add_argument("--out", type=Path, required=True, help="config file to write")
+    args = parser.parse_args(argv)
+    template = DEVELOPMENT_CONF if args.template == "development" else PRODUCTION_CONF
+    text = render(template.read_text(encoding="utf-8"), ports=dict(args.port), host=args.host)
+    args.out.write_text(text, encoding="utf-8")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

@@ -34,31 +34,9 @@ def _telemetry(args: argparse.Namespace) -> int:
 
 
 def _eval(args: argparse.Namespace) -> int:
-    func: Command = args.eval_func
-    return func(args)
+    from evaluation.cli import main as eval_main
 
-
-def _add_eval(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
-    """``inus eval detection|tracking|mot|usv``: the measurements the issues name."""
-    from services.detection import eval_cli as detection_eval
-    from services.tracking import eval_cli as tracking_eval
-    from services.usv_fusion import eval_cli as usv_eval
-
-    evaluate = sub.add_parser("eval", help="evaluate detectors, trackers or the USV fusion")
-    kinds = evaluate.add_subparsers(dest="what", required=True)
-    detection = kinds.add_parser("detection", help="CM, CR, Q and mAP@0.5 on a labelled image set")
-    detection_eval.add_arguments(detection)
-    detection.set_defaults(eval_func=detection_eval.run)
-    tracking = kinds.add_parser("tracking", help="success AUC, precision@20px, fps on OTB/UAV123 sequences")
-    tracking_eval.add_tracking_arguments(tracking)
-    tracking.set_defaults(eval_func=tracking_eval.run_tracking)
-    mot = kinds.add_parser("mot", help="MOTA, IDF1 and HOTA on MOT-style sequences")
-    tracking_eval.add_mot_arguments(mot)
-    mot.set_defaults(eval_func=tracking_eval.run_mot)
-    usv = kinds.add_parser("usv", help="MGNN-DANet against its baselines on held-out simulated harbour scenes")
-    usv_eval.add_arguments(usv)
-    usv.set_defaults(eval_func=usv_eval.run)
-    evaluate.set_defaults(func=_eval)
+    return eval_main(["--help"] if args.eval_help else args.rest)
 
 
 def _schemas(args: argparse.Namespace) -> int:
@@ -122,7 +100,12 @@ def build_parser() -> argparse.ArgumentParser:
     telemetry.add_argument("rest", nargs=argparse.REMAINDER, help="FILE [options]; see inus telemetry -- --help")
     telemetry.set_defaults(func=_telemetry)
 
-    _add_eval(sub)
+    evaluate = sub.add_parser(
+        "eval", help="evaluate detectors, trackers or the USV fusion (inus eval -h)", add_help=False
+    )
+    evaluate.add_argument("-h", "--help", action="store_true", dest="eval_help", help="list the kinds")
+    evaluate.add_argument("rest", nargs=argparse.REMAINDER, help="KIND [options]: detection, tracking, mot or usv")
+    evaluate.set_defaults(func=_eval)
 
     schemas = sub.add_parser("schemas", help="write docs/schemas/*.json and docs/topics.md")
     schemas.add_argument("--docs", default="docs", help="docs folder")

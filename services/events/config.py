@@ -4,10 +4,11 @@ from __future__ import annotations
 
 from enum import StrEnum
 from typing import Annotated, Any, Literal
-from urllib.parse import urlsplit
 
 from pydantic import Field, field_validator
 from pydantic_settings import BaseSettings, NoDecode, SettingsConfigDict
+
+from shared.settings.endpoints import check_tak_url
 
 Affiliation = Literal["p", "u", "a", "f", "n", "s", "h", "j", "k", "o"]
 """CoT affiliation letters: pending, unknown, assumed friend, friend, neutral, suspect, hostile, joker, faker, none."""
@@ -20,14 +21,6 @@ class Source(StrEnum):
     TRACKS = "tracks"
     OBSTACLES = "obstacles"
     ASSETS = "assets"
-
-
-def check_tak_url(value: str) -> str:
-    """Return ``value`` when it is ``udp://host:port`` or ``tcp://host:port``, else raise ``ValueError``."""
-    parts = urlsplit(value)
-    if parts.scheme not in ("udp", "tcp") or not parts.hostname or not parts.port:
-        raise ValueError("tak_url must be udp://host:port or tcp://host:port")
-    return value
 
 
 class EventsSettings(BaseSettings):

@@ -11,7 +11,7 @@ import yaml
 from pydantic import AliasChoices, BaseModel, ConfigDict, Field, field_validator, model_validator
 from pydantic_settings import BaseSettings, SettingsConfigDict
 
-from services.events.config import check_tak_url
+from shared.settings.endpoints import check_tak_url
 
 DEFAULT_SERVICES = ("ingest", "detection", "tracking", "localization", "usv_fusion", "backend")
 SIMULATED_ASSETS = {

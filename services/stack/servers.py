@@ -6,10 +6,9 @@ import importlib.util
 import os
 import shutil
 import socket
+import subprocess
 import sys
 from pathlib import Path
-
-from broker.conf import DEVELOPMENT_CONF, render
 
 LOOPBACK = "127.0.0.1"
 _SBIN = ("/usr/sbin", "/usr/local/sbin", "/sbin")
@@ -68,7 +67,8 @@ def find_nx() -> str:
 def mosquitto_dev_command(binary: str, port: int, run_dir: Path) -> list[str]:
     """Write the development config for ``port`` into ``run_dir`` and return the command that runs it."""
     conf = run_dir / "mosquitto.dev.conf"
-    conf.write_text(render(DEVELOPMENT_CONF.read_text(), ports={1883: port}, host=LOOPBACK), encoding="utf-8")
+    render = [sys.executable, "-m", "broker.conf", "--port", f"1883={port}", "--host", LOOPBACK, "--out", str(conf)]
+    subprocess.run(render, check=True, timeout=30)  # the broker's own renderer, run as a tool like mosquitto itself
     return [binary, "-c", str(conf)]
 
 

@@ -10,11 +10,11 @@ from datetime import timedelta
 import numpy as np
 import pytest
 
+from evaluation.usv_fusion.simdata import SimPair, simulate
 from services.sim.harbour import HarbourConfig
 from services.sim.harbour.config import SceneConfig
 from services.usv_fusion.config import FusionSettings
 from services.usv_fusion.service import SERVICE, FusionService, subscribe
-from services.usv_fusion.simdata import SimPair, simulate
 from shared.bus import Bus, BusSettings, Delivery
 from shared.contracts import topics
 from shared.contracts.deadletter import DeadLetter

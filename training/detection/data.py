@@ -10,8 +10,8 @@ import cv2
 import numpy as np
 from tqdm import tqdm
 
+from evaluation.detection.datasets import Sample
 from services.detection.classes import PLATFORM_CLASSES
-from services.detection.datasets import Sample
 from training.detection.model import OUTPUT_STRIDE
 
 logger = logging.getLogger(__name__)

@@ -14,8 +14,8 @@ import onnx
 import onnxruntime as ort
 import torch
 
+from evaluation.detection.evaluate import best_threshold, run_detector, summarise
 from services.detection.classes import PLATFORM_CLASSES
-from services.detection.evaluation import best_threshold, run_detector, summarise
 from services.detection.yolo import YoloConfig, YoloDetector
 from training.detection.model import MAX_STRIDE, CentreNet, YoloV8Head
 

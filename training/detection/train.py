@@ -24,7 +24,7 @@ import torch
 import yaml
 from torch.nn import functional
 
-from services.detection.datasets import FORMATS, Sample, load_dataset, names_from_yaml
+from evaluation.detection.datasets import FORMATS, Sample, load_dataset, names_from_yaml
 from training.detection.data import CropSampler, Targets
 from training.detection.model import MAX_STRIDE, CentreNet
 

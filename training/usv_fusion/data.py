@@ -20,6 +20,8 @@ import numpy as np
 from numpy.typing import NDArray
 from tqdm import tqdm
 
+from evaluation.usv_fusion.scoring import target_classes
+from evaluation.usv_fusion.simdata import simulate
 from services.sim.harbour import HarbourConfig
 from services.sim.harbour.config import SceneConfig
 from services.sim.harbour.labels import ObjectKind
@@ -27,8 +29,6 @@ from services.usv_fusion.config import PipelineConfig
 from services.usv_fusion.features import CONTEXT, N_POINTS
 from services.usv_fusion.frames import LocalFrame, place
 from services.usv_fusion.scan import View
-from services.usv_fusion.scoring import target_classes
-from services.usv_fusion.simdata import simulate
 from services.usv_fusion.targets import segment
 from shared.contracts.usv import LidarScanHeader
 

@@ -5,7 +5,7 @@
 
 Suspected targets are cut from seeded harbour pairs by the service's own preprocessing and clustering and
 cached under ``--cache`` (see ``training.usv_fusion.data``). Seeds whose last digit is 0 are the validation
-split; the evaluation's seeds (``services.usv_fusion.evaluation``) lie far outside any training range. A
+split; the evaluation's seeds (``evaluation.usv_fusion.evaluate``) lie far outside any training range. A
 checkpoint is written after every epoch and ``--resume`` continues from it; the epoch with the best
 validation loss is exported.
 """

@@ -37,8 +37,8 @@ def test_bad_board_sizes_are_refused(board: str) -> None:
 
 
 def test_eval_tracking_prints_the_json_the_issue_names(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
-    from services.tracking import synthetic
-    from services.tracking.sequences import write_otb
+    from evaluation.tracking import synthetic
+    from evaluation.tracking.sequences import write_otb
 
     sequence = synthetic.single_target(n_frames=15)
     folder = write_otb(tmp_path / "seq", sequence.frames, sequence.boxes[1])
@@ -49,6 +49,14 @@ def test_eval_tracking_prints_the_json_the_issue_names(tmp_path: Path, capsys: p
     assert row["success_auc"] > 0.5 and row["precision_20px"] > 0.8
 
 
-def test_eval_detection_rejects_an_unknown_format() -> None:
+def test_eval_detection_rejects_an_unknown_format(capsys: pytest.CaptureFixture[str]) -> None:
+    with pytest.raises(SystemExit) as exit_:
+        cli.main(["eval", "detection", "--images", ".", "--labels", ".", "--format", "kitti"])
+    assert exit_.value.code == 2
+    assert "invalid choice: 'kitti'" in capsys.readouterr().err
+
+
+def test_eval_refuses_an_unknown_kind(capsys: pytest.CaptureFixture[str]) -> None:
     with pytest.raises(SystemExit):
-        cli.build_parser().parse_args(["eval", "detection", "--images", ".", "--labels", ".", "--format", "kitti"])
+        cli.main(["eval", "quality"])
+    assert "invalid choice: 'quality'" in capsys.readouterr().err

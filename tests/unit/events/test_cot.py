@@ -7,13 +7,14 @@ from datetime import UTC, datetime, timedelta
 import pytest
 
 from services.events.codes import OBJECT_FUNCTIONS
-from services.events.config import EventsSettings, Source, check_tak_url
+from services.events.config import EventsSettings, Source
 from services.events.cot import UNKNOWN, Cot, cot_time, course_speed, to_xml
 from services.events.objects import event_cot
 from shared.contracts.common import AltitudeReference, ObjectClass
 from shared.contracts.events import EventPhase, ObjectEvent
 from shared.contracts.examples import EXAMPLES
 from shared.contracts.topics import TopicKind
+from shared.settings.endpoints import check_tak_url
 from tests.unit.events.cot_schema import parse_cot
 
 EVENT = ObjectEvent.model_validate(EXAMPLES[TopicKind.OBJECT_EVENTS].model_dump())

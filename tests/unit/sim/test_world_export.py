@@ -8,7 +8,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from services.detection.datasets import load_dataset
+from evaluation.detection.datasets import load_dataset
 from services.sim.world.config import WorldConfig
 from services.sim.world.export import ExportSummary, export_dataset
 from services.sim.world.scene import World

@@ -7,7 +7,7 @@ import itertools
 import numpy as np
 import pytest
 
-from services.tracking import synthetic
+from evaluation.tracking import synthetic
 from services.tracking.boxes import Detection
 from services.tracking.egomotion import EgoMotion, EgoMotionConfig
 from services.tracking.kalman import BoxKalman

@@ -11,7 +11,7 @@ import paho.mqtt.client as mqtt
 import pytest
 from pydantic import ValidationError
 
-from services.tracking import synthetic
+from evaluation.tracking import synthetic
 from services.tracking.config import TrackingSettings
 from services.tracking.service import TrackingService, subscribe
 from shared.bus import Bus, Delivery

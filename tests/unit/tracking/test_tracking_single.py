@@ -8,7 +8,7 @@ from collections.abc import Iterator
 import numpy as np
 import pytest
 
-from services.tracking import synthetic
+from evaluation.tracking import synthetic
 from services.tracking.boxes import Box, Detection, iou
 from services.tracking.frames import Frame
 from services.tracking.single import (

@@ -11,7 +11,7 @@ import onnx
 import pytest
 from onnx import TensorProto, helper
 
-from services.tracking import synthetic
+from evaluation.tracking import synthetic
 from services.tracking.boxes import iou
 from services.tracking.goturn import INPUT_SIZE
 from services.tracking.trackers import (

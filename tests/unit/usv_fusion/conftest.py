@@ -7,14 +7,14 @@ from collections.abc import Callable
 import numpy as np
 import pytest
 
+from evaluation.usv_fusion.scoring import target_classes
+from evaluation.usv_fusion.simdata import SimPair, simulate
 from services.sim.harbour import HarbourConfig
 from services.sim.harbour.config import SceneConfig
 from services.usv_fusion.config import DEFAULT_MODEL, FusionMode, PipelineConfig
 from services.usv_fusion.features import TargetInputs
 from services.usv_fusion.frames import place
 from services.usv_fusion.matcher import Classification, OnnxMatcher
-from services.usv_fusion.scoring import target_classes
-from services.usv_fusion.simdata import SimPair, simulate
 from services.usv_fusion.targets import segment
 
 CLOSE = HarbourConfig(scene=SceneConfig(usv_separation_m=(12.0, 25.0)))

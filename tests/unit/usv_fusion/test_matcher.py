@@ -7,12 +7,12 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from evaluation.usv_fusion.scoring import target_truth
+from evaluation.usv_fusion.simdata import SimPair
 from services.usv_fusion.config import DEFAULT_MODEL, PipelineConfig
 from services.usv_fusion.features import CONTEXT, N_POINTS, PARTNER, TargetInputs
 from services.usv_fusion.frames import place
 from services.usv_fusion.matcher import ModelError, OnnxMatcher
-from services.usv_fusion.scoring import target_truth
-from services.usv_fusion.simdata import SimPair
 from services.usv_fusion.targets import find_partner, find_targets
 
 MODELS = sorted(DEFAULT_MODEL.parent.glob("mgnn_danet*.onnx"))

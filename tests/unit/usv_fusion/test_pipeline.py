@@ -6,10 +6,10 @@ from collections.abc import Callable
 
 import pytest
 
+from evaluation.usv_fusion.scoring import score_detections
+from evaluation.usv_fusion.simdata import SimPair
 from services.usv_fusion.config import ClusterMethod, FusionMode, PipelineConfig
 from services.usv_fusion.pipeline import FusionPipeline
-from services.usv_fusion.scoring import score_detections
-from services.usv_fusion.simdata import SimPair
 
 
 def test_dual_view_reports_each_obstacle_once(pairs: list[SimPair], truth_matcher: Callable) -> None:

@@ -5,10 +5,10 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from evaluation.usv_fusion.simdata import SimPair
 from services.usv_fusion.config import PipelineConfig
 from services.usv_fusion.frames import place
 from services.usv_fusion.preprocess import CorruptScan, check_points, hull_mask, preprocess
-from services.usv_fusion.simdata import SimPair
 
 
 @pytest.mark.parametrize(

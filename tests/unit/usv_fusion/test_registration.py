@@ -7,12 +7,12 @@ from collections.abc import Callable
 
 import numpy as np
 
+from evaluation.usv_fusion.scoring import misalignment
+from evaluation.usv_fusion.simdata import SimPair
 from services.usv_fusion.config import FusionMode, PipelineConfig, RegistrationParams
 from services.usv_fusion.frames import Placement, rigid2d, transform
 from services.usv_fusion.pipeline import FusionPipeline
 from services.usv_fusion.registration import fpfh_ransac, partner_correction, refine_icp, split_frames
-from services.usv_fusion.scoring import misalignment
-from services.usv_fusion.simdata import SimPair
 
 
 def _placement(x: float, y: float) -> Placement:

@@ -7,11 +7,11 @@ from datetime import timedelta
 import numpy as np
 import pytest
 
+from evaluation.usv_fusion.simdata import SimPair
 from services.usv_fusion.config import FusionSettings
 from services.usv_fusion.matcher import OnnxMatcher
 from services.usv_fusion.preprocess import CorruptScan
 from services.usv_fusion.service import FusionService
-from services.usv_fusion.simdata import SimPair
 from shared.contracts import topics
 
 

@@ -17,13 +17,7 @@ from typing import Any
 import numpy as np
 from tqdm import tqdm
 
-from services.sim.harbour import POINT_BINS, HarbourConfig
-from services.sim.harbour.config import SceneConfig
-from services.usv_fusion.config import DEFAULT_MODEL, ClusterMethod, FusionMode, PipelineConfig
-from services.usv_fusion.frames import place
-from services.usv_fusion.matcher import OnnxMatcher
-from services.usv_fusion.pipeline import FusionPipeline, FusionResult
-from services.usv_fusion.scoring import (
+from evaluation.usv_fusion.scoring import (
     DetectionCounts,
     MatchCounts,
     misalignment,
@@ -31,7 +25,13 @@ from services.usv_fusion.scoring import (
     score_matching,
     target_truth,
 )
-from services.usv_fusion.simdata import SimPair, simulate
+from evaluation.usv_fusion.simdata import SimPair, simulate
+from services.sim.harbour import POINT_BINS, HarbourConfig
+from services.sim.harbour.config import SceneConfig
+from services.usv_fusion.config import DEFAULT_MODEL, ClusterMethod, FusionMode, PipelineConfig
+from services.usv_fusion.frames import place
+from services.usv_fusion.matcher import OnnxMatcher
+from services.usv_fusion.pipeline import FusionPipeline, FusionResult
 from services.usv_fusion.targets import ViewTargets, find_partner, segment
 
 logger = logging.getLogger(__name__)

@@ -9,19 +9,19 @@ import cv2
 import numpy as np
 import pytest
 
-from services.detection import eval_cli
-from services.detection.classes import IGNORE
-from services.detection.datasets import GtBox, Sample
-from services.detection.detector import RawDetection
-from services.detection.evaluation import (
+from evaluation.detection import cli as eval_cli
+from evaluation.detection.datasets import GtBox, Sample
+from evaluation.detection.evaluate import (
     ClassTally,
     average_precision,
     best_threshold,
     evaluate,
     match_image,
+    save_pr_plot,
     summarise,
 )
-from services.detection.plots import save_pr_plot
+from services.detection.classes import IGNORE
+from services.detection.detector import RawDetection
 from tests.unit.detection.detection_onnx_builders import constant_model
 
 
@@ -135,7 +135,7 @@ def test_evaluate_obia_on_grey_frames_with_plot(tmp_path: Path) -> None:
     assert result["CM"] == pytest.approx(2 / 3) and result["CR"] == pytest.approx(2 / 3) and result["Q"] == 0.5
     assert result["images"] == 2 and result["detector"] == "obia"
     plot = cv2.imread(str(tmp_path / "pr.png"))
-    assert plot is not None and plot.shape == (640, 640, 3)
+    assert plot is not None and plot.shape[0] > 300 and plot.shape[1] > 300
     assert json.loads(json.dumps(result))["per_class"]["person"]["GT"] == 2
 
 
@@ -190,8 +190,8 @@ def test_cli_pools_several_image_folders(tmp_path: Path, capsys: pytest.CaptureF
         evaluate([first, second], [first_labels, second_labels, first_labels], "voc", "obia", progress=False)
 
 
-def test_matplotlib_plot_when_installed(tmp_path: Path) -> None:
-    pytest.importorskip("matplotlib")
-    curves = {"person": (np.array([0.5, 1.0]), np.array([1.0, 0.5]))}
-    save_pr_plot(curves, {"person": 0.75}, tmp_path / "m.png", "t", use_matplotlib=True)
-    assert cv2.imread(str(tmp_path / "m.png")) is not None
+def test_the_precision_recall_plot_is_a_png(tmp_path: Path) -> None:
+    curves = {"person": (np.array([0.5, 1.0]), np.array([1.0, 0.5])), "vehicle": (np.array([0.2]), np.array([0.9]))}
+    path = save_pr_plot(curves, {"person": 0.75, "vehicle": None}, tmp_path / "plots" / "m.png", "t")
+    image = cv2.imread(str(path))
+    assert image is not None and image.shape[0] > 300 and image.shape[1] > 300

@@ -9,8 +9,8 @@ import cv2
 import numpy as np
 import pytest
 
+from evaluation.detection.datasets import Sample, load_dataset
 from services.detection.classes import IGNORE, ClassMap, normalise_name
-from services.detection.datasets import Sample, load_dataset
 
 
 def images(folder: Path, names: list[str], size: tuple[int, int] = (100, 200)) -> Path:

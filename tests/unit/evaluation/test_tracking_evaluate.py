@@ -9,8 +9,8 @@ import cv2
 import numpy as np
 import pytest
 
-from services.tracking import synthetic
-from services.tracking.evaluation import (
+from evaluation.tracking import synthetic
+from evaluation.tracking.evaluate import (
     THRESHOLDS,
     eval_mot,
     eval_mot_sequence,
@@ -19,8 +19,8 @@ from services.tracking.evaluation import (
     success_curve,
     track_detections,
 )
-from services.tracking.hota import hota
-from services.tracking.sequences import (
+from evaluation.tracking.hota import hota
+from evaluation.tracking.sequences import (
     SequenceError,
     load_mot_sequence,
     load_otb,

@@ -6,8 +6,8 @@ from pathlib import Path
 
 import pytest
 
-from services.detection.datasets import load_dataset
-from services.detection.evaluation import evaluate
+from evaluation.detection.datasets import load_dataset
+from evaluation.detection.evaluate import evaluate
 from services.detection.registry import MODELS_DIR
 
 HIT_UAV = Path(__file__).resolve().parents[4] / "shared" / "datasets" / "hit-uav"

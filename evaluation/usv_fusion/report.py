@@ -9,10 +9,10 @@ from typing import Any
 
 import numpy as np
 
+from evaluation import plots
+from evaluation.usv_fusion.evaluate import BIN_NAMES, GOALS, EvalOutput
 from services.sim.harbour import ObjectTruth
-from services.usv_fusion.evaluation import BIN_NAMES, GOALS, EvalOutput
 from services.usv_fusion.frames import transform
-from services.usv_fusion.plots import bar_chart, line_chart, scene_chart
 
 logger = logging.getLogger(__name__)
 
@@ -46,7 +46,7 @@ def write_report(output: EvalOutput, out_dir: Path) -> Path:
     t = output.tables
     det = t["detection"]
     names = list(det)
-    bar_chart(
+    plots.bars(
         out_dir / "detection_rates.png",
         "Miss-detection and false-alarm rates (held-out scenes)",
         names,
@@ -55,7 +55,7 @@ def write_report(output: EvalOutput, out_dir: Path) -> Path:
             "false alarm": [det[n]["false_alarm_rate"] for n in names],
         },
     )
-    line_chart(
+    plots.category_lines(
         out_dir / "matching_by_bin.png",
         "Partner matching by target point count (network alone, score >= 0.5)",
         list(BIN_NAMES),
@@ -68,7 +68,7 @@ def write_report(output: EvalOutput, out_dir: Path) -> Path:
     )
     if t["ablation"]:
         ks = list(t["ablation"])
-        line_chart(
+        plots.category_lines(
             out_dir / "ablation.png",
             "Virtual nodes k: precision, accuracy, mean node movement muV (m)",
             ks,
@@ -81,7 +81,7 @@ def write_report(output: EvalOutput, out_dir: Path) -> Path:
     if output.example is not None:
         sim, result = output.example
         pts = [transform(tg.filtered.xyz, m) for tg, m in zip(result.targets, result.view_transforms, strict=True)]
-        scene_chart(
+        plots.scene(
             out_dir / "scene.png",
             f"seed {sim.seed} ({sim.sea_state}): fused views",
             np.concatenate(pts) if pts else np.zeros((0, 3)),

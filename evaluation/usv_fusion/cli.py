@@ -8,9 +8,9 @@ import logging
 import sys
 from pathlib import Path
 
+from evaluation.usv_fusion.evaluate import CLOSE_SEED0, EVAL_SEED0, METHODS, EvalSettings, evaluate, summary_json
+from evaluation.usv_fusion.report import write_report
 from services.usv_fusion.config import DEFAULT_MODEL
-from services.usv_fusion.eval_report import write_report
-from services.usv_fusion.evaluation import CLOSE_SEED0, EVAL_SEED0, METHODS, EvalSettings, evaluate, summary_json
 from services.usv_fusion.matcher import ModelError
 
 logger = logging.getLogger(__name__)
@@ -71,7 +71,7 @@ def run(args: argparse.Namespace) -> int:
 
 
 def main(argv: list[str] | None = None) -> int:
-    """``python -m services.usv_fusion.eval_cli``."""
+    """``python -m evaluation.usv_fusion.cli``."""
     logging.basicConfig(level=logging.WARNING, format="%(asctime)s %(levelname)s %(name)s: %(message)s")
     parser = argparse.ArgumentParser(prog="inus eval usv", description=__doc__)
     add_arguments(parser)

@@ -12,11 +12,11 @@ import motmetrics
 import numpy as np
 from tqdm import tqdm
 
+from evaluation import plots
+from evaluation.tracking.hota import hota
+from evaluation.tracking.sequences import OtbSequence, SequenceError, load_mot_sequence, load_otb, read_mot
 from services.tracking.boxes import Detection, as_box, iou_matrix
-from services.tracking.hota import hota
 from services.tracking.mot import ByteTracker, MotConfig
-from services.tracking.plot import success_plot
-from services.tracking.sequences import OtbSequence, SequenceError, load_mot_sequence, load_otb, read_mot
 from services.tracking.trackers import TrackerKind, TrackerModels, available_kinds, create_tracker, parse_kind
 
 logger = logging.getLogger(__name__)
@@ -130,7 +130,9 @@ def eval_sequences(
             }
     if plot is not None:
         names = ", ".join(s.name for s in sequences)
-        success_plot(Path(plot), THRESHOLDS, curves, title=f"Success plot: {names}"[:60])
+        ranked = sorted(curves.items(), key=lambda item: -float(np.mean(item[1])))  # best first, AUC in the legend
+        series = {f"{name} [{float(np.mean(curve)):.3f}]": (THRESHOLDS, curve) for name, curve in ranked}
+        plots.curves(Path(plot), f"Success plot: {names}"[:60], series, xlabel="IoU threshold", ylabel="success rate")
     return {"trackers": out}
 
 

@@ -21,13 +21,13 @@ from dataclasses import dataclass, field
 import numpy as np
 from numpy.typing import NDArray
 
+from evaluation.usv_fusion.simdata import SimPair
 from services.sim.harbour import ObjectTruth, point_bin
 from services.sim.harbour.labels import FIRST_OBSTACLE_ID, WATER
 from services.sim.harbour.labels import LAND as LAND_LABEL
 from services.usv_fusion.features import CLUTTER, LAND, OBSTACLE, PARTNER
 from services.usv_fusion.frames import FloatArray, transform
 from services.usv_fusion.pipeline import Detection, FusionResult
-from services.usv_fusion.simdata import SimPair
 from services.usv_fusion.targets import ViewTargets
 
 logger = logging.getLogger(__name__)

@@ -9,8 +9,8 @@ from pathlib import Path
 
 import numpy as np
 
+from evaluation.tracking.evaluate import eval_mot_sequence, eval_sequences
 from services.tracking.boxes import Detection
-from services.tracking.evaluation import eval_mot_sequence, eval_sequences
 
 
 def add_tracking_arguments(parser: argparse.ArgumentParser) -> None:

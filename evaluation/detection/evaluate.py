@@ -20,11 +20,11 @@ import cv2
 import numpy as np
 from tqdm import tqdm
 
+from evaluation import plots
+from evaluation.detection.datasets import Format, GtBox, Sample, load_dataset
 from services.detection.classes import PLATFORM_CLASSES, ClassMap
-from services.detection.datasets import Format, GtBox, Sample, load_dataset
 from services.detection.detector import Detector, RawDetection
 from services.detection.nms import pairwise_iou
-from services.detection.plots import save_pr_plot
 from services.detection.registry import build_detector, default_detector_name
 
 logger = logging.getLogger(__name__)
@@ -275,3 +275,11 @@ def evaluate(
         )
         result["pr_plot"] = str(plot)
     return result
+
+
+def save_pr_plot(
+    curves: Mapping[str, tuple[np.ndarray, np.ndarray]], ap: Mapping[str, float | None], path: Path, title: str
+) -> Path:
+    """Precision against recall of each class, its AP@0.5 in the legend, as a PNG."""
+    legend = {(f"{name} AP50={ap[name]:.3f}" if ap.get(name) is not None else name): c for name, c in curves.items()}
+    return plots.curves(path, title, legend, xlabel="recall", ylabel="precision", legend="lower left")

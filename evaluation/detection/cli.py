@@ -9,8 +9,8 @@ import sys
 from pathlib import Path
 from typing import Any
 
-from services.detection.datasets import FORMATS
-from services.detection.evaluation import evaluate
+from evaluation.detection.datasets import FORMATS
+from evaluation.detection.evaluate import evaluate
 
 logger = logging.getLogger(__name__)
 
@@ -83,7 +83,7 @@ def run(args: argparse.Namespace) -> int:
 
 
 def main(argv: list[str] | None = None) -> int:
-    """Entry point of ``python -m services.detection.eval_cli``."""
+    """Entry point of ``python -m evaluation.detection.cli``."""
     logging.basicConfig(level=logging.WARNING, format="%(levelname)s %(name)s: %(message)s")
     parser = argparse.ArgumentParser(prog="inus eval detection", description="Evaluate a detector: CM, CR, Q, mAP@0.5")
     add_arguments(parser)

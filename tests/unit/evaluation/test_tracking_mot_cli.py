@@ -9,8 +9,8 @@ import cv2
 import numpy as np
 import pytest
 
+from evaluation.tracking.sequences import write_mot
 from services import cli
-from services.tracking.sequences import write_mot
 
 
 def _sequence(folder: Path, frames: int = 24) -> None:

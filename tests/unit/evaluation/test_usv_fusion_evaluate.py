@@ -7,12 +7,12 @@ from pathlib import Path
 
 import numpy as np
 
+from evaluation.usv_fusion.evaluate import BIN_NAMES, METHODS, EvalSettings, evaluate, summary_json
+from evaluation.usv_fusion.report import write_report
+from evaluation.usv_fusion.scoring import detectable, score_detections
+from evaluation.usv_fusion.simdata import SimPair
 from services.usv_fusion.boxes import Box
-from services.usv_fusion.eval_report import write_report
-from services.usv_fusion.evaluation import BIN_NAMES, METHODS, EvalSettings, evaluate, summary_json
 from services.usv_fusion.pipeline import Detection
-from services.usv_fusion.scoring import detectable, score_detections
-from services.usv_fusion.simdata import SimPair
 
 
 def _det(x: float, y: float) -> Detection:

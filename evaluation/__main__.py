@@ -1,0 +1,5 @@
+"""``python -m evaluation KIND ...`` (the same as ``inus eval KIND ...``)."""
+
+from evaluation.cli import main
+
+raise SystemExit(main())
