@@ -284,7 +284,10 @@ def test_exported_kml_reads_back_with_the_same_objects_and_zones(env: Env) -> No
         items: list[dict[str, Any]] = env.call("GET", "/api/v1/objects?camera=exp").json["items"]
         return [o for o in items if o["fixes"] == 5]
 
-    stored = wait_until(lambda: len(objects()) == 3 and objects())
+    zone = env.upload("target=zones&name=export", kml_doc(polygon("Yard", SQUARE)), KML)
+    assert zone.status_code == 201, zone.json
+    stored = wait_until(lambda: len(objects()) == 3 and objects(), timeout=60)
+    assert stored, "the three objects were stored"
     window = "start=2026-04-02T08:00:00Z&end=2026-04-02T10:00:00Z"
     kml = env.call("GET", f"/api/v1/overlays/export?format=kml&{window}")
     assert kml.status_code == 200 and kml.mimetype == KML
@@ -306,8 +309,8 @@ def test_exported_kml_reads_back_with_the_same_objects_and_zones(env: Env) -> No
     only_zones = env.call("GET", "/api/v1/overlays/export?format=kml&include=zones")
     again = env.upload("target=zones&name=copy", only_zones.data, KML)
     assert again.status_code == 201, again.json
-    depot = next(z for z in again.json["zones"] if z["name"] == "copy Depot")
-    assert depot["severity"] == "critical" and depot["classes"] == ["person", "vehicle"]
+    yard = next(z for z in again.json["zones"] if z["name"] == "copy export Yard")
+    assert yard["severity"] == "warning" and yard["created_by"] == "officer1"
     assert env.call("GET", "/api/v1/overlays/export?include=").status_code == 400
 
 

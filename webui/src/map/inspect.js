@@ -42,11 +42,11 @@ export class Inspector {
 
   /** An object (from the state): class, score, position, and the distance from the asset that sees it. */
   object(id) {
-    const o = this.state.objects.get(id);
+    const o = this.state.getObject(id);
     if (!o) return;
     const f = o.fix;
     const p = f.position;
-    const asset = this.state.assets.get(f.asset);
+    const asset = this.state.getAsset(f.asset);
     const from = asset && asset.telemetry ? asset.telemetry.position : null;
     const motion = [speed(f.speed_mps), heading(f.heading_deg)].filter(Boolean).join(" ");
     this.open("object", id, p,
@@ -59,7 +59,7 @@ export class Inspector {
 
   /** An asset: position, altitude and heading, range rings and measuring from it. */
   asset(name) {
-    const a = this.state.assets.get(name);
+    const a = this.state.getAsset(name);
     const t = a && a.telemetry;
     if (!t) return;
     const p = t.position;

@@ -86,10 +86,9 @@ export class MeasureTool {
     this.map.getContainer().classList.remove("measuring");
   }
 
-  /** A map click while measuring: returns whether it was used. */
-  click(latlng) {
+  /** A map click ({lat, lon}) while measuring: returns whether it was used. */
+  click(p) {
     if (!this.active) return false;
-    const p = { lat: latlng.lat, lon: latlng.lng };
     if (!this.from) {
       this.layer.clearLayers();
       this.from = p;
@@ -147,7 +146,7 @@ export class RangeRings {
       return false;
     }
     this.byAsset.set(name, L.layerGroup().addTo(this.group));
-    const a = this.state.assets.get(name);
+    const a = this.state.getAsset(name);
     if (a) this.draw(a);
     return true;
   }

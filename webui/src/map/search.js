@@ -48,7 +48,8 @@ export class SearchBox {
         .bindPopup(content, { autoPan: false }).addTo(this.view.map).openPopup();
       return true;
     }
-    const name = [...this.state.assets.keys()].find((n) => n.toLowerCase() === query.toLowerCase());
+    const found = this.state.allAssets().find((a) => a.name.toLowerCase() === query.toLowerCase());
+    const name = found ? found.name : null;
     if (name) {
       this.onAsset(name);
       return true;

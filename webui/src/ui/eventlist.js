@@ -3,7 +3,6 @@
 import { el, setText } from "../core/dom.js";
 import { age, clock } from "../core/format.js";
 import { positionNode, setPosition } from "./positions.js";
-import { rendered } from "../core/probe.js";
 
 export const MAX_ROWS = 300;
 const WINDOWS = [
@@ -103,11 +102,11 @@ export class EventList {
     setText(r.meta, `${f.asset}/${f.camera} \u00b7 \u00b1${f.uncertainty.ce90_m.toFixed(0)} m`);
     setPosition(r.pos, f.position.lat, f.position.lon);
     setText(r.when, clock(o.lastMs));
+    if (Number.isFinite(o.lastMs)) r.when.dateTime = new Date(o.lastMs).toISOString();
     r.when.title = age(o.lastMs);
     if (this.list.firstChild !== r.li) this.list.prepend(r.li);
     this.rows.delete(o.id);
     this.rows.set(o.id, r);
-    rendered("list", o.id, o.lastMs);
   }
 
   trim() {
