@@ -62,7 +62,7 @@ export class Settings extends Emitter {
     } catch {
       this.deployment = {};
     }
-    let saved = {};
+    let saved;
     try {
       saved = JSON.parse(localStorage.getItem(KEY) || "{}");
     } catch {

@@ -34,9 +34,9 @@ export class MapWorkspace {
     await this.overlays.load();
   }
 
-  /** A map click: returns whether a tool used it. */
-  click(latlng) {
-    return this.measure.click(latlng);
+  /** A map click ({lat, lon}): returns whether a tool used it. */
+  click(location) {
+    return this.measure.click(location);
   }
 
   escape() {

@@ -35,13 +35,11 @@ export async function copyText(text) {
   area.value = text;
   document.body.append(area);
   area.select();
-  let ok = false;
   try {
-    ok = document.execCommand("copy");
+    return document.execCommand("copy");
   } finally {
     area.remove();
   }
-  return ok;
 }
 
 /** Follow the coordinate format setting and copy positions on click; `onMessage` tells the officer. */
