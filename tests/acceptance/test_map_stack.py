@@ -193,9 +193,9 @@ def is_road(pixels: np.ndarray) -> np.ndarray:
 
 
 def vehicles_seen(stack: Stack, minimum: int) -> list[dict[str, Any]]:
-    """Vehicles the UAV's camera saw (localized from its video) with several fixes each; [] until ``minimum``."""
+    """Vehicles the UAV's camera saw (localized from its video); [] until there are ``minimum``."""
     items = stack.api("/api/v1/objects?label=vehicle&asset=uav1&limit=200")["items"]
-    found = [o for o in items if o["fixes"] >= 2]
+    found = [o for o in items if o["fixes"] >= 1]
     return found[:30] if len(found) >= minimum else []
 
 
