@@ -8,7 +8,6 @@ frame reference passed through unchanged.
 
 from __future__ import annotations
 
-import base64
 import collections
 import hashlib
 import logging
@@ -30,7 +29,7 @@ from shared.bus import Bus, Delivery
 from shared.contracts import topics
 from shared.contracts.base import Message
 from shared.contracts.common import BBox, ObjectClass
-from shared.contracts.deadletter import MAX_KEPT_BYTES, DeadLetter
+from shared.contracts.deadletter import DeadLetter
 from shared.contracts.detections import Detection, Detections
 from shared.contracts.frames import FrameHeader
 
@@ -52,13 +51,7 @@ class PendingFrame:
 def _dead_letter(item: PendingFrame, reason: str) -> DeadLetter:
     """A refused frame: its header and the first bytes of its image."""
     frame = item.header.frame
-    return DeadLetter(
-        service=SERVICE,
-        topic=topics.frames(frame.asset, frame.camera),
-        reason=reason,
-        payload_size=len(item.data),
-        payload_head_b64=base64.b64encode(item.data[:MAX_KEPT_BYTES]).decode(),
-    )
+    return DeadLetter.of(SERVICE, topics.frames(frame.asset, frame.camera), item.data, reason)
 
 
 def inside(polygon: Polygon, x: float, y: float) -> bool:

@@ -21,7 +21,6 @@ from shared.bus import Delivery
 from shared.contracts.base import utc_now
 from shared.contracts.commands import AckStatus, CommandAck, PointCommand, ZoomCommand
 from shared.contracts.frames import PoseQuality
-from shared.contracts.topics import CommandKind
 
 logger = logging.getLogger(__name__)
 
@@ -80,14 +79,8 @@ class CommandHandler:
             f" ({outcome.reason})" if outcome.reason else "",
         )
         self._publish_ack(
-            CommandAck(
-                command_id=message.id,
-                kind=CommandKind(message.kind),
-                asset=message.asset,
-                camera=message.camera,
-                status=outcome.status,
-                handled_by=self.service,
-                reason=outcome.reason[:1000] if outcome.reason else None,
+            CommandAck.answer(
+                message.id, message.kind, message.asset, message.camera, outcome.status, self.service, outcome.reason
             )
         )
 

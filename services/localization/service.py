@@ -11,7 +11,6 @@ objects out, one per box, on the camera's ``localized`` topic.
 
 from __future__ import annotations
 
-import base64
 import logging
 import threading
 import time
@@ -28,7 +27,7 @@ from services.localization.surfaces import Grounds, NoGround
 from shared.bus import Bus, Delivery
 from shared.contracts import topics
 from shared.contracts.base import Message
-from shared.contracts.deadletter import MAX_KEPT_BYTES, DeadLetter
+from shared.contracts.deadletter import DeadLetter
 from shared.contracts.detections import Detections
 from shared.contracts.localization import LocalizedObject
 from shared.contracts.tracks import TrackUpdate
@@ -98,14 +97,7 @@ class LocalizationService:
 
 
 def _dead_letter(topic: str, message: Message, reason: str) -> DeadLetter:
-    payload = message.to_json()
-    return DeadLetter(
-        service=SERVICE,
-        topic=topic[:1024],
-        reason=reason[:4000],
-        payload_size=len(payload),
-        payload_head_b64=base64.b64encode(payload[:MAX_KEPT_BYTES]).decode(),
-    )
+    return DeadLetter.of(SERVICE, topic, message.to_json(), reason)
 
 
 def subscribe(service: LocalizationService, bus: Bus) -> None:

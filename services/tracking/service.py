@@ -158,16 +158,7 @@ class TrackingService:
         reason: str | None,
         track_id: str | None = None,
     ) -> tuple[str, Message]:
-        ack = CommandAck(
-            command_id=command.id,
-            kind=kind,
-            asset=command.asset,
-            camera=command.camera,
-            status=status,
-            handled_by=SERVICE,
-            reason=None if reason is None else reason[:1000],
-            track_id=track_id,
-        )
+        ack = CommandAck.answer(command.id, kind, command.asset, command.camera, status, SERVICE, reason, track_id)
         return topics.command_ack(command.asset, command.camera), ack
 
 

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import base64
 import contextlib
 import json
 import logging
@@ -30,7 +29,7 @@ from shared.bus.unrouted import NO_MATCHING_SUBSCRIBERS, Unrouted
 from shared.contracts import topics
 from shared.contracts.base import Message
 from shared.contracts.commands import AckStatus, CommandAck
-from shared.contracts.deadletter import MAX_KEPT_BYTES, DeadLetter
+from shared.contracts.deadletter import DeadLetter
 from shared.contracts.frames import FrameHeader, encode_frame
 from shared.contracts.registry import model_for
 from shared.contracts.topics import TopicKind
@@ -418,27 +417,15 @@ class Bus:
         if parsed.kind is not TopicKind.COMMAND or not isinstance(command_id, str) or not 0 < len(command_id) <= 128:
             return
         assert parsed.asset is not None and parsed.camera is not None and parsed.command is not None
-        ack = CommandAck(
-            command_id=command_id,
-            kind=parsed.command,
-            asset=parsed.asset,
-            camera=parsed.camera,
-            status=AckStatus.REJECTED,
-            handled_by=self.service,
-            reason=reason[:1000],
+        ack = CommandAck.answer(
+            command_id, parsed.command, parsed.asset, parsed.camera, AckStatus.REJECTED, self.service, reason
         )
         self._client.publish(topics.command_ack(parsed.asset, parsed.camera), ack.to_json(), qos=1)
 
     def _dead_letter(self, item: Inbound, reason: str) -> None:
-        if item.topic.startswith(f"{topics.PREFIX}/deadletter/"):
+        if topics.kind_of(item.topic) is TopicKind.DEAD_LETTER:
             return  # never dead-letter a dead letter
-        letter = DeadLetter(
-            service=self.service,
-            topic=item.topic[:1024],
-            reason=reason[:4000],
-            payload_size=len(item.payload),
-            payload_head_b64=base64.b64encode(item.payload[:MAX_KEPT_BYTES]).decode(),
-        )
+        letter = DeadLetter.of(self.service, item.topic, item.payload, reason)
         self._client.publish(topics.dead_letter(self.service), letter.to_json(), qos=1)
 
     def _ack(self, mid: int, qos: int, generation: int) -> None:

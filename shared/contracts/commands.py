@@ -99,3 +99,27 @@ class CommandAck(Message):
     handled_by: str = Field(min_length=1, max_length=64, title="Service that handled it")
     reason: str | None = Field(default=None, max_length=1000, title="Why it was rejected or failed")
     track_id: str | None = Field(default=None, max_length=64, title="Track created by a start command")
+
+    @classmethod
+    def answer(
+        cls,
+        command_id: str,
+        kind: CommandKind | str,
+        asset: str,
+        camera: str,
+        status: AckStatus,
+        handled_by: str,
+        reason: str | None = None,
+        track_id: str | None = None,
+    ) -> CommandAck:
+        """``handled_by``'s answer to command ``command_id`` on ``asset``/``camera`` (reason cut to 1000 characters)."""
+        return cls(
+            command_id=command_id,
+            kind=CommandKind(kind),
+            asset=asset,
+            camera=camera,
+            status=status,
+            handled_by=handled_by,
+            reason=None if reason is None else reason[:1000],
+            track_id=track_id,
+        )

@@ -64,7 +64,7 @@ def topics_markdown() -> str:
             lines += ["Binary message; its JSON header:", ""]
         lines += ["```json", _example_json(EXAMPLES[spec.kind]), "```", ""]
     for kind, message in COMMAND_EXAMPLES.items():
-        topic = COMMAND_PATTERN.replace("{kind}", kind.value)
+        topic = COMMAND_PATTERN.replace("{command}", kind.value)
         lines += [f"### `{topic}` — {type(message).__name__}", "", "```json", _example_json(message), "```", ""]
     return "\n".join(lines)
 

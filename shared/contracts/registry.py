@@ -7,6 +7,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+from shared.contracts import topics
 from shared.contracts.assets import AssetStatus, ServiceAvailability
 from shared.contracts.base import Message
 from shared.contracts.commands import (
@@ -37,7 +38,11 @@ class TopicSpec:
     retain: bool
     binary: bool
     description: str
-    pattern: str
+
+    @property
+    def pattern(self) -> str:
+        """The topic with ``{named}`` levels, from the one tree (``shared.contracts.topics.TREE``)."""
+        return topics.pattern(self.kind)
 
 
 TOPICS: dict[TopicKind, TopicSpec] = {
@@ -50,7 +55,6 @@ TOPICS: dict[TopicKind, TopicSpec] = {
             True,
             False,
             "Online/offline state of a service instance; the broker publishes the offline last will.",
-            "inus/v1/services/{service}/{instance}/availability",
         ),
         TopicSpec(
             TopicKind.ASSET_STATUS,
@@ -59,7 +63,6 @@ TOPICS: dict[TopicKind, TopicSpec] = {
             True,
             False,
             "Status of an asset and its streams; the offline last will is set by the asset's connection.",
-            "inus/v1/assets/{asset}/status",
         ),
         TopicSpec(
             TopicKind.TELEMETRY,
@@ -68,7 +71,6 @@ TOPICS: dict[TopicKind, TopicSpec] = {
             False,
             False,
             "Normalized telemetry samples (position, attitude, gimbal, camera).",
-            "inus/v1/assets/{asset}/telemetry",
         ),
         TopicSpec(
             TopicKind.FRAMES,
@@ -77,7 +79,6 @@ TOPICS: dict[TopicKind, TopicSpec] = {
             False,
             True,
             "Analysis frames: b'INF1', uint32 header length, FrameHeader JSON, JPEG bytes. Dropped, never queued.",
-            "inus/v1/assets/{asset}/cameras/{camera}/frames",
         ),
         TopicSpec(
             TopicKind.DETECTIONS,
@@ -86,7 +87,6 @@ TOPICS: dict[TopicKind, TopicSpec] = {
             False,
             False,
             "All detections of one frame by one detector, with the frame reference and pose passed through.",
-            "inus/v1/assets/{asset}/cameras/{camera}/detections",
         ),
         TopicSpec(
             TopicKind.TRACKED,
@@ -95,7 +95,6 @@ TOPICS: dict[TopicKind, TopicSpec] = {
             False,
             False,
             "Detections of one frame with their multi-object track ids (stable while the object is in view).",
-            "inus/v1/assets/{asset}/cameras/{camera}/tracked",
         ),
         TopicSpec(
             TopicKind.TRACKS,
@@ -104,7 +103,6 @@ TOPICS: dict[TopicKind, TopicSpec] = {
             False,
             False,
             "Single-object track updates (box, state, confidence) after each frame.",
-            "inus/v1/assets/{asset}/cameras/{camera}/tracks",
         ),
         TopicSpec(
             TopicKind.LOCALIZED,
@@ -113,7 +111,6 @@ TOPICS: dict[TopicKind, TopicSpec] = {
             False,
             False,
             "One object's WGS84/UTM fix at one frame, with CE90/LE90, speed and heading.",
-            "inus/v1/assets/{asset}/cameras/{camera}/localized",
         ),
         TopicSpec(
             TopicKind.COMMAND_ACK,
@@ -122,7 +119,6 @@ TOPICS: dict[TopicKind, TopicSpec] = {
             False,
             False,
             "Acknowledgement of an operator command by the service that handled it.",
-            "inus/v1/assets/{asset}/cameras/{camera}/acks",
         ),
         TopicSpec(
             TopicKind.LIDAR_SCANS,
@@ -131,7 +127,6 @@ TOPICS: dict[TopicKind, TopicSpec] = {
             False,
             True,
             "LiDAR scans: b'INL1', uint32 header length, LidarScanHeader JSON, float32 points.",
-            "inus/v1/assets/{asset}/lidars/{sensor}/scans",
         ),
         TopicSpec(
             TopicKind.OBSTACLES,
@@ -140,7 +135,6 @@ TOPICS: dict[TopicKind, TopicSpec] = {
             False,
             False,
             "Obstacles fused from a USV pair's two LiDAR views, each reported once.",
-            "inus/v1/fusion/{group}/obstacles",
         ),
         TopicSpec(
             TopicKind.OBJECT_EVENTS,
@@ -149,7 +143,6 @@ TOPICS: dict[TopicKind, TopicSpec] = {
             False,
             False,
             "One event per tracked object: new, then updates (rate-limited), then end after a time unseen.",
-            "inus/v1/events/{asset}/{camera}",
         ),
         TopicSpec(
             TopicKind.ALERTS,
@@ -158,7 +151,6 @@ TOPICS: dict[TopicKind, TopicSpec] = {
             False,
             False,
             "Alerts (zone entry, loitering, speeding, asset offline), each raised once per cause.",
-            "inus/v1/alerts/{service}",
         ),
         TopicSpec(
             TopicKind.DEAD_LETTER,
@@ -167,7 +159,6 @@ TOPICS: dict[TopicKind, TopicSpec] = {
             False,
             False,
             "Messages a service refused, with the reason and the first bytes of the payload.",
-            "inus/v1/deadletter/{service}",
         ),
     )
 }
@@ -179,7 +170,7 @@ COMMAND_MODELS: dict[CommandKind, type[Message]] = {
     CommandKind.TRACK_STOP: TrackStopCommand,
 }
 COMMAND_QOS = 1
-COMMAND_PATTERN = "inus/v1/assets/{asset}/cameras/{camera}/commands/{kind}"
+COMMAND_PATTERN = topics.pattern(TopicKind.COMMAND)
 
 
 def model_for(kind: TopicKind, command: CommandKind | None = None) -> type[Message]:

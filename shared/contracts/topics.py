@@ -1,4 +1,4 @@
-"""The platform's one versioned MQTT topic tree: builders, filters and parsers.
+"""The platform's one versioned MQTT topic tree (``TREE``) and what is derived from it: builders, filters, parser.
 
 No other module writes a topic string by hand. Every topic lives under ``inus/v1``; names of
 assets, cameras, services and instances are single topic levels made of ``[A-Za-z0-9_-]``.
@@ -7,9 +7,11 @@ assets, cameras, services and instances are single topic levels made of ``[A-Za-
 from __future__ import annotations
 
 import re
+from collections.abc import Callable
 from dataclasses import dataclass
 from enum import StrEnum
 from functools import lru_cache
+from typing import ParamSpec, cast
 
 ROOT = "inus"
 VERSION = "v1"
@@ -87,120 +89,229 @@ def shared(group: str, topic_filter: str) -> str:
     return f"{SHARED_PREFIX}/{check_name(group, 'share group')}/{validate_filter(topic_filter)}"
 
 
-def _camera_base(asset: str, camera: str) -> str:
-    return f"{PREFIX}/assets/{check_name(asset, 'asset')}/cameras/{check_name(camera, 'camera')}"
+TREE: dict[TopicKind, str] = {
+    TopicKind.SERVICE_AVAILABILITY: "services/{service}/{instance}/availability",
+    TopicKind.ASSET_STATUS: "assets/{asset}/status",
+    TopicKind.TELEMETRY: "assets/{asset}/telemetry",
+    TopicKind.FRAMES: "assets/{asset}/cameras/{camera}/frames",
+    TopicKind.DETECTIONS: "assets/{asset}/cameras/{camera}/detections",
+    TopicKind.TRACKED: "assets/{asset}/cameras/{camera}/tracked",
+    TopicKind.TRACKS: "assets/{asset}/cameras/{camera}/tracks",
+    TopicKind.LOCALIZED: "assets/{asset}/cameras/{camera}/localized",
+    TopicKind.COMMAND: "assets/{asset}/cameras/{camera}/commands/{command}",
+    TopicKind.COMMAND_ACK: "assets/{asset}/cameras/{camera}/acks",
+    TopicKind.LIDAR_SCANS: "assets/{asset}/lidars/{sensor}/scans",
+    TopicKind.OBSTACLES: "fusion/{group}/obstacles",
+    TopicKind.OBJECT_EVENTS: "events/{asset}/{camera}",
+    TopicKind.ALERTS: "alerts/{service}",
+    TopicKind.DEAD_LETTER: "deadletter/{service}",
+}
+"""The tree under ``inus/v1``, declared once: each kind's levels, literal or ``{named}``. The builders, the
+filters, the parser and the registry's patterns (hence ACLs, schemas and docs) are all derived from it.
+A ``{command}`` level holds a :class:`CommandKind`; every other named level a name (:func:`check_name`)."""
+
+WILD = "+"
 
 
-# --- builders -------------------------------------------------------------------------------------
+@dataclass(frozen=True, slots=True)
+class _Level:
+    literal: str | None
+    name: str | None
 
 
+def _levels(kind: TopicKind) -> tuple[_Level, ...]:
+    out = []
+    for part in TREE[kind].split("/"):
+        named = part.startswith("{") and part.endswith("}")
+        out.append(_Level(None, part[1:-1]) if named else _Level(part, None))
+    return tuple(out)
+
+
+_LEVELS: dict[TopicKind, tuple[_Level, ...]] = {kind: _levels(kind) for kind in TopicKind}
+_NAMES: dict[TopicKind, frozenset[str]] = {
+    kind: frozenset(level.name for level in levels if level.name) for kind, levels in _LEVELS.items()
+}
+_FORMATS: dict[TopicKind, str] = {kind: f"{PREFIX}/{TREE[kind]}" for kind in TopicKind}
+
+
+def _value(name: str, value: str | CommandKind) -> str:
+    if name == "command":
+        return CommandKind(value).value
+    return check_name(str(value), name)
+
+
+def pattern(kind: TopicKind) -> str:
+    """The kind's full topic with ``{named}`` placeholders (``inus/v1/assets/{asset}/telemetry``)."""
+    return _FORMATS[kind]
+
+
+def topic(kind: TopicKind, **levels: str | CommandKind) -> str:
+    """The concrete topic of ``kind``, every named level given and checked: ``topic(TELEMETRY, asset="uav1")``."""
+    names = _NAMES[kind]
+    if len(levels) != len(names) or not names.issuperset(levels):
+        raise TopicError(f"topic {kind.value} takes the levels {sorted(names)}, not {sorted(levels)}")
+    for name, value in levels.items():
+        levels[name] = CommandKind(value).value if name == "command" else check_name(value, name)
+    return _FORMATS[kind].format_map(levels)
+
+
+def topic_filter(kind: TopicKind, **levels: str | CommandKind) -> str:
+    """The subscription filter of ``kind``: the named levels given, ``+`` for the others."""
+    parts = []
+    for level in _LEVELS[kind]:
+        if level.name is None:
+            parts.append(str(level.literal))
+        else:
+            value = levels.pop(level.name, WILD)
+            parts.append(WILD if value == WILD else _value(level.name, value))
+    if levels:
+        raise TopicError(f"topic {kind.value} has no level {sorted(levels)}")
+    return f"{PREFIX}/" + "/".join(parts)
+
+
+P = ParamSpec("P")
+
+
+def _cached(builder: Callable[P, str]) -> Callable[P, str]:
+    """``lru_cache`` that keeps the builder's signature for the type checker."""
+    return cast("Callable[P, str]", lru_cache(maxsize=4096)(builder))
+
+
+# --- builders (cached: a service builds the same few topics over and over) ----------------------------
+
+
+@_cached
 def service_availability(service: str, instance: str) -> str:
     """Retained online/offline state (and last will) of one service instance."""
-    return f"{PREFIX}/services/{check_name(service, 'service')}/{check_name(instance, 'instance')}/availability"
+    return topic(TopicKind.SERVICE_AVAILABILITY, service=service, instance=instance)
 
 
+@_cached
 def asset_status(asset: str) -> str:
     """Retained status (and last will) of one asset."""
-    return f"{PREFIX}/assets/{check_name(asset, 'asset')}/status"
+    return topic(TopicKind.ASSET_STATUS, asset=asset)
 
 
+@_cached
 def telemetry(asset: str) -> str:
     """Normalized telemetry samples of one asset."""
-    return f"{PREFIX}/assets/{check_name(asset, 'asset')}/telemetry"
+    return topic(TopicKind.TELEMETRY, asset=asset)
 
 
+@_cached
 def frames(asset: str, camera: str) -> str:
     """Binary analysis frames (header + JPEG) of one camera, QoS 0."""
-    return f"{_camera_base(asset, camera)}/frames"
+    return topic(TopicKind.FRAMES, asset=asset, camera=camera)
 
 
+@_cached
 def detections(asset: str, camera: str) -> str:
     """Per-frame detections of one camera."""
-    return f"{_camera_base(asset, camera)}/detections"
+    return topic(TopicKind.DETECTIONS, asset=asset, camera=camera)
 
 
+@_cached
 def tracked(asset: str, camera: str) -> str:
     """Per-frame detections of one camera with their multi-object track ids assigned."""
-    return f"{_camera_base(asset, camera)}/tracked"
+    return topic(TopicKind.TRACKED, asset=asset, camera=camera)
 
 
+@_cached
 def tracks(asset: str, camera: str) -> str:
     """Single-object track updates of one camera."""
-    return f"{_camera_base(asset, camera)}/tracks"
+    return topic(TopicKind.TRACKS, asset=asset, camera=camera)
 
 
+@_cached
 def localized(asset: str, camera: str) -> str:
     """Localized (WGS84/UTM) fixes of detected or tracked objects seen by one camera."""
-    return f"{_camera_base(asset, camera)}/localized"
+    return topic(TopicKind.LOCALIZED, asset=asset, camera=camera)
 
 
+@_cached
 def command(asset: str, camera: str, kind: CommandKind | str) -> str:
     """An operator command addressed to one camera."""
-    return f"{_camera_base(asset, camera)}/commands/{CommandKind(kind).value}"
+    return topic(TopicKind.COMMAND, asset=asset, camera=camera, command=kind)
 
 
+@_cached
 def command_ack(asset: str, camera: str) -> str:
     """Acknowledgements of commands addressed to one camera."""
-    return f"{_camera_base(asset, camera)}/acks"
+    return topic(TopicKind.COMMAND_ACK, asset=asset, camera=camera)
 
 
+@_cached
 def lidar_scans(asset: str, sensor: str) -> str:
     """Binary LiDAR scans (header + float32 points) of one USV sensor, QoS 0."""
-    return f"{PREFIX}/assets/{check_name(asset, 'asset')}/lidars/{check_name(sensor, 'sensor')}/scans"
+    return topic(TopicKind.LIDAR_SCANS, asset=asset, sensor=sensor)
 
 
+@_cached
 def obstacles(group: str) -> str:
     """Fused obstacles reported by the USV fusion of one USV pair (group)."""
-    return f"{PREFIX}/fusion/{check_name(group, 'group')}/obstacles"
+    return topic(TopicKind.OBSTACLES, group=group)
 
 
+@_cached
 def object_events(asset: str, camera: str) -> str:
     """Lifecycle (new, update, end) of the object events of one camera's tracked objects."""
-    return f"{PREFIX}/events/{check_name(asset, 'asset')}/{check_name(camera, 'camera')}"
+    return topic(TopicKind.OBJECT_EVENTS, asset=asset, camera=camera)
 
 
+@_cached
 def alerts(service: str) -> str:
     """Alerts raised by one service (zone entries, loitering, speeding, assets offline)."""
-    return f"{PREFIX}/alerts/{check_name(service, 'service')}"
+    return topic(TopicKind.ALERTS, service=service)
 
 
+@_cached
 def dead_letter(service: str) -> str:
     """Messages a service refused, with the reason."""
-    return f"{PREFIX}/deadletter/{check_name(service, 'service')}"
+    return topic(TopicKind.DEAD_LETTER, service=service)
 
 
 # --- filters --------------------------------------------------------------------------------------
 
 
+_CAMERA_LEAF: dict[str, TopicKind] = {
+    str(levels[-1].literal): kind
+    for kind, levels in _LEVELS.items()
+    if [level.literal for level in levels[:-1]] == ["assets", None, "cameras", None] and levels[-1].literal
+}
+"""The kinds that are one literal level below a camera (``frames``, ``detections``, ... ``acks``)."""
+
+
 class Filters:
-    """Subscription filters over the tree (wildcards at whole levels only)."""
+    """Subscription filters over the tree (wildcards at whole levels only), each derived from ``TREE``."""
 
     ALL = f"{PREFIX}/#"
-    SERVICE_AVAILABILITY = f"{PREFIX}/services/+/+/availability"
-    ASSET_STATUS = f"{PREFIX}/assets/+/status"
-    TELEMETRY = f"{PREFIX}/assets/+/telemetry"
-    FRAMES = f"{PREFIX}/assets/+/cameras/+/frames"
-    DETECTIONS = f"{PREFIX}/assets/+/cameras/+/detections"
-    TRACKED = f"{PREFIX}/assets/+/cameras/+/tracked"
-    TRACKS = f"{PREFIX}/assets/+/cameras/+/tracks"
-    LOCALIZED = f"{PREFIX}/assets/+/cameras/+/localized"
-    COMMANDS = f"{PREFIX}/assets/+/cameras/+/commands/+"
-    COMMAND_ACKS = f"{PREFIX}/assets/+/cameras/+/acks"
-    LIDAR_SCANS = f"{PREFIX}/assets/+/lidars/+/scans"
-    OBSTACLES = f"{PREFIX}/fusion/+/obstacles"
-    OBJECT_EVENTS = f"{PREFIX}/events/+/+"
-    ALERTS = f"{PREFIX}/alerts/+"
-    DEAD_LETTER = f"{PREFIX}/deadletter/+"
+    SERVICE_AVAILABILITY = topic_filter(TopicKind.SERVICE_AVAILABILITY)
+    ASSET_STATUS = topic_filter(TopicKind.ASSET_STATUS)
+    TELEMETRY = topic_filter(TopicKind.TELEMETRY)
+    FRAMES = topic_filter(TopicKind.FRAMES)
+    DETECTIONS = topic_filter(TopicKind.DETECTIONS)
+    TRACKED = topic_filter(TopicKind.TRACKED)
+    TRACKS = topic_filter(TopicKind.TRACKS)
+    LOCALIZED = topic_filter(TopicKind.LOCALIZED)
+    COMMANDS = topic_filter(TopicKind.COMMAND)
+    COMMAND_ACKS = topic_filter(TopicKind.COMMAND_ACK)
+    LIDAR_SCANS = topic_filter(TopicKind.LIDAR_SCANS)
+    OBSTACLES = topic_filter(TopicKind.OBSTACLES)
+    OBJECT_EVENTS = topic_filter(TopicKind.OBJECT_EVENTS)
+    ALERTS = topic_filter(TopicKind.ALERTS)
+    DEAD_LETTER = topic_filter(TopicKind.DEAD_LETTER)
 
     @staticmethod
     def commands(kind: CommandKind | str) -> str:
         """All cameras' commands of one kind."""
-        return f"{PREFIX}/assets/+/cameras/+/commands/{CommandKind(kind).value}"
+        return topic_filter(TopicKind.COMMAND, command=kind)
 
     @staticmethod
     def camera(asset: str, camera: str, leaf: str) -> str:
-        """One camera's topics of one leaf (``frames``, ``detections``...)."""
-        return f"{_camera_base(asset, camera)}/{check_name(leaf, 'leaf')}"
+        """One camera's topics of one leaf (``frames``, ``detections``, ``tracks``, ``localized``, ...)."""
+        if leaf not in _CAMERA_LEAF:
+            raise TopicError(f"no camera topic {leaf!r}: one of {sorted(_CAMERA_LEAF)}")
+        return topic_filter(_CAMERA_LEAF[leaf], asset=asset, camera=camera)
 
 
 # --- parser ---------------------------------------------------------------------------------------
@@ -220,6 +331,21 @@ class ParsedTopic:
     command: CommandKind | None = None
 
 
+def _match(levels: tuple[_Level, ...], rest: list[str]) -> dict[str, str] | None:
+    if len(levels) != len(rest):
+        return None
+    named: dict[str, str] = {}
+    for level, value in zip(levels, rest, strict=True):
+        if level.name is None:
+            if value != level.literal:
+                return None
+        elif level.name == "command" and value not in CommandKind._value2member_map_:
+            return None
+        else:
+            named[level.name] = value
+    return named
+
+
 @lru_cache(maxsize=8192)
 def parse(topic: str) -> ParsedTopic:
     """Parse a concrete topic of the tree, raising :class:`TopicError` for anything else (cached)."""
@@ -229,36 +355,18 @@ def parse(topic: str) -> ParsedTopic:
     rest = parts[2:]
     for level in rest:
         check_name(level, "topic level")
-    match rest:
-        case ["services", service, instance, "availability"]:
-            return ParsedTopic(TopicKind.SERVICE_AVAILABILITY, service=service, instance=instance)
-        case ["assets", asset, "status"]:
-            return ParsedTopic(TopicKind.ASSET_STATUS, asset=asset)
-        case ["assets", asset, "telemetry"]:
-            return ParsedTopic(TopicKind.TELEMETRY, asset=asset)
-        case ["assets", asset, "lidars", sensor, "scans"]:
-            return ParsedTopic(TopicKind.LIDAR_SCANS, asset=asset, sensor=sensor)
-        case ["assets", asset, "cameras", camera, "commands", kind] if kind in CommandKind._value2member_map_:
-            return ParsedTopic(TopicKind.COMMAND, asset=asset, camera=camera, command=CommandKind(kind))
-        case ["assets", asset, "cameras", camera, "acks"]:
-            return ParsedTopic(TopicKind.COMMAND_ACK, asset=asset, camera=camera)
-        case ["assets", asset, "cameras", camera, leaf] if leaf in _CAMERA_LEAVES:
-            return ParsedTopic(_CAMERA_LEAVES[leaf], asset=asset, camera=camera)
-        case ["fusion", group, "obstacles"]:
-            return ParsedTopic(TopicKind.OBSTACLES, group=group)
-        case ["events", asset, camera]:
-            return ParsedTopic(TopicKind.OBJECT_EVENTS, asset=asset, camera=camera)
-        case ["alerts", service]:
-            return ParsedTopic(TopicKind.ALERTS, service=service)
-        case ["deadletter", service]:
-            return ParsedTopic(TopicKind.DEAD_LETTER, service=service)
+    for kind, levels in _LEVELS.items():
+        named = _match(levels, rest)
+        if named is None:
+            continue
+        command = named.pop("command", None)
+        return ParsedTopic(kind, command=CommandKind(command) if command else None, **named)
     raise TopicError(f"topic {topic!r} is not part of the {PREFIX} tree")
 
 
-_CAMERA_LEAVES = {
-    "frames": TopicKind.FRAMES,
-    "detections": TopicKind.DETECTIONS,
-    "tracked": TopicKind.TRACKED,
-    "tracks": TopicKind.TRACKS,
-    "localized": TopicKind.LOCALIZED,
-}
+def kind_of(topic: str) -> TopicKind | None:
+    """The kind of a concrete topic of the tree, or None for one outside it."""
+    try:
+        return parse(topic).kind
+    except TopicError:
+        return None

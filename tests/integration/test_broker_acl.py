@@ -14,7 +14,7 @@ from collections.abc import Callable, Iterator
 import pytest
 
 from shared.contracts import topics
-from shared.contracts.topics import CommandKind, Filters
+from shared.contracts.topics import CommandKind, Filters, TopicKind
 from tests.fixtures.mosquitto import Credentials, SecuredBroker
 from tests.fixtures.mqtt import NOT_AUTHORIZED, Probe, accepted
 
@@ -107,7 +107,7 @@ def test_asset_publishes_its_own_data_and_reads_its_own_commands(mqtt_broker: Se
     backend = connect(mqtt_broker.backend)
     backend.subscribe(Filters.ALL)
     asset = connect(mqtt_broker.assets[0])
-    assert asset.subscribe(Filters.camera(uav, "cam0", "commands") + "/+") == GRANTED_QOS1
+    assert asset.subscribe(topics.topic_filter(TopicKind.COMMAND, asset=uav, camera="cam0")) == GRANTED_QOS1
     own = [
         topics.asset_status(uav),
         topics.telemetry(uav),

@@ -1,1 +1,1 @@
-"""Object events and alerts: fixes grouped per tracked object, zones and rules that raise alerts (issue 9)."""
+"""Object events and alerts: fixes grouped per tracked object, zones and rules that raise alerts."""

@@ -1,6 +1,7 @@
 """Live-stream channels: each is a collection whose documents carry a stream sequence, and a renderer.
 
-Other domains add channels with :func:`register` (issue 9 adds alerts and object-level events).
+``CHANNELS`` is every channel there is; a new one is a new row, for a collection whose writes take a
+stream sequence number (``services.backend.store.sequence``).
 """
 
 from __future__ import annotations
@@ -51,35 +52,27 @@ def _zone_change(doc: dict[str, Any]) -> dict[str, Any]:
     return dict(doc["zone"])
 
 
-CHANNELS: dict[str, Channel] = {}
-
-
-def register(channel: Channel) -> None:
-    """Add a channel (names are unique)."""
-    if channel.name in CHANNELS:
-        raise ValueError(f"channel {channel.name!r} exists already")
-    CHANNELS[channel.name] = channel
-
-
-for _channel in (
-    Channel("localized", events.LOCALIZED, _contract(LocalizedObject), "New localized objects (LocalizedObject)"),
-    Channel("detections", events.DETECTIONS, _contract(Detections), "Per-frame detections (Detections)"),
-    Channel("tracks", tracks.TRACK_UPDATES, _contract(TrackUpdate), "Track updates (TrackUpdate)"),
-    Channel("assets", assets.ASSET_STATUS, _contract(AssetStatus), "Asset status changes (AssetStatus)"),
-    Channel(
-        "telemetry",
-        assets.TELEMETRY,
-        lambda doc: telemetry_sample(doc).model_dump(mode="json"),
-        "Asset poses, downsampled (Telemetry)",
-    ),
-    Channel("obstacles", obstacles.OBSTACLES, _contract(ObstacleItem), "USV obstacles (ObstacleItem)"),
-    Channel(
-        "commands",
-        commands.COMMAND_LOG,
-        _command_event,
-        "Command steps: issued, ack, timeout, unsent (command_id, event, status, ...)",
-    ),
-    Channel("alerts", alerts.ALERT_LOG, _alert, "Alerts raised and acknowledged (Alert)"),
-    Channel("zones", zones.ZONE_LOG, _zone_change, "Zones created or changed (Zone), or deleted ({id, deleted})"),
-):
-    register(_channel)
+CHANNELS: dict[str, Channel] = {
+    channel.name: channel
+    for channel in (
+        Channel("localized", events.LOCALIZED, _contract(LocalizedObject), "New localized objects (LocalizedObject)"),
+        Channel("detections", events.DETECTIONS, _contract(Detections), "Per-frame detections (Detections)"),
+        Channel("tracks", tracks.TRACK_UPDATES, _contract(TrackUpdate), "Track updates (TrackUpdate)"),
+        Channel("assets", assets.ASSET_STATUS, _contract(AssetStatus), "Asset status changes (AssetStatus)"),
+        Channel(
+            "telemetry",
+            assets.TELEMETRY,
+            lambda doc: telemetry_sample(doc).model_dump(mode="json"),
+            "Asset poses, downsampled (Telemetry)",
+        ),
+        Channel("obstacles", obstacles.OBSTACLES, _contract(ObstacleItem), "USV obstacles (ObstacleItem)"),
+        Channel(
+            "commands",
+            commands.COMMAND_LOG,
+            _command_event,
+            "Command steps: issued, ack, timeout, unsent (command_id, event, status, ...)",
+        ),
+        Channel("alerts", alerts.ALERT_LOG, _alert, "Alerts raised and acknowledged (Alert)"),
+        Channel("zones", zones.ZONE_LOG, _zone_change, "Zones created or changed (Zone), or deleted ({id, deleted})"),
+    )
+}

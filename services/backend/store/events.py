@@ -1,4 +1,4 @@
-"""Localized objects (the events of issue 8) and per-frame detections: writes and queries."""
+"""Localized fixes (LocalizedObject, one per object and frame) and per-frame detections: writes and queries."""
 
 from __future__ import annotations
 

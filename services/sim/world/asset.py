@@ -332,15 +332,7 @@ class CameraAsset:
         return AckStatus.DONE, None
 
     def _ack(self, command_id: str, kind: CommandKind, camera: str, status: AckStatus, reason: str | None) -> None:
-        ack = CommandAck(
-            command_id=command_id,
-            kind=kind,
-            asset=self.name,
-            camera=camera,
-            status=status,
-            handled_by=SERVICE,
-            reason=reason,
-        )
+        ack = CommandAck.answer(command_id, kind, self.name, camera, status, SERVICE, reason)
         self.bus.publish(topics.command_ack(self.name, camera), ack)
 
     # --- real time ----------------------------------------------------------------------------

@@ -56,7 +56,7 @@ def test_registry_patterns_are_the_builders() -> None:
         parsed = topics.parse(spec.pattern.format(**names))
         assert parsed.kind is kind
     for kind in CommandKind:
-        topic = COMMAND_PATTERN.format(**names, kind=kind.value)
+        topic = COMMAND_PATTERN.format(**names, command=kind.value)
         assert topic == topics.command("a1", "c1", kind)
         assert topics.parse(topic).command is kind
 
@@ -105,3 +105,33 @@ def test_shared_subscription_wraps_a_valid_filter() -> None:
     assert topics.shared("detectors", Filters.FRAMES) == f"$share/detectors/{Filters.FRAMES}"
     with pytest.raises(topics.TopicError):
         topics.shared("bad/group", Filters.FRAMES)
+
+
+def test_every_kind_is_declared_once_in_the_tree_and_described_in_the_registry() -> None:
+    assert set(topics.TREE) == set(TopicKind)
+    assert set(TOPICS) == set(TopicKind) - {TopicKind.COMMAND}
+    assert len(set(topics.TREE.values())) == len(topics.TREE)
+    for kind, spec in TOPICS.items():
+        assert spec.pattern == f"inus/v1/{topics.TREE[kind]}"
+
+
+def test_a_topic_takes_exactly_its_levels() -> None:
+    assert (
+        topics.topic(TopicKind.TELEMETRY, asset="uav1") == topics.telemetry("uav1") == "inus/v1/assets/uav1/telemetry"
+    )
+    with pytest.raises(topics.TopicError, match="takes the levels"):
+        topics.topic(TopicKind.TELEMETRY)
+    with pytest.raises(topics.TopicError, match="takes the levels"):
+        topics.topic(TopicKind.TELEMETRY, asset="uav1", camera="rgb")
+    with pytest.raises(ValueError):
+        topics.command("uav1", "rgb", "self_destruct")
+
+
+def test_a_filter_fills_the_levels_given_and_wildcards_the_rest() -> None:
+    assert topics.topic_filter(TopicKind.DETECTIONS, asset="uav1") == "inus/v1/assets/uav1/cameras/+/detections"
+    assert topics.topic_filter(TopicKind.COMMAND, command="zoom") == Filters.commands(CommandKind.ZOOM)
+    assert Filters.camera("uav1", "rgb", "acks") == topics.command_ack("uav1", "rgb")
+    with pytest.raises(topics.TopicError, match="no camera topic"):
+        Filters.camera("uav1", "rgb", "commands")
+    with pytest.raises(topics.TopicError, match="has no level"):
+        topics.topic_filter(TopicKind.ALERTS, asset="uav1")
