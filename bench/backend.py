@@ -302,9 +302,13 @@ def main() -> int:
     logging.basicConfig(level=logging.WARNING)
     with tempfile.TemporaryDirectory(prefix="inus-bench-") as tmp, servers(Path(tmp)) as (mqtt_url, uri, server):
         settings = BackendSettings(
-            mongo_uri=uri, database="bench_ingest", admin_password=PASSWORD, port=0, instance="bench",
+            mongo_uri=uri,
+            database="bench_ingest",
+            admin_password=PASSWORD,
+            port=0,
+            instance="bench",
             server="waitress" if importlib.util.find_spec("waitress") else "werkzeug",
-        )  # fmt: skip
+        )
         client: MongoClient[dict[str, Any]] = MongoClient(uri)
         client.drop_database("bench_ingest")
         client.close()

@@ -58,17 +58,23 @@ T0 = datetime(2026, 3, 1, 10, 0, 0, tzinfo=UTC)
 def fix(obj: int, frame: int, *, capture: datetime | None = None, lon: float | None = None) -> LocalizedObject:
     """A multi-object track's fix at one frame (5 frames/s), walking east, as localization sends it."""
     return LocalizedObject(
-        source=FixSource.DETECTION, object_id=f"t{obj}", asset="uav1", camera=f"c{obj % 4}", frame_seq=frame,
-        capture_time=capture or T0 + timedelta(seconds=frame * 0.2), label=ObjectClass.PERSON,
+        source=FixSource.DETECTION,
+        object_id=f"t{obj}",
+        asset="uav1",
+        camera=f"c{obj % 4}",
+        frame_seq=frame,
+        capture_time=capture or T0 + timedelta(seconds=frame * 0.2),
+        label=ObjectClass.PERSON,
         score=0.5 + (frame % 7) / 20,
         box=BBox(x1=10, y1=10, x2=30, y2=60),
         position=GeoPosition(
             lat=LAT0 + (obj % 100) * 1e-5, lon=LON0 + frame * 1e-6 if lon is None else lon, alt_m=30.0
         ),
         utm=UtmPosition(zone=34, hemisphere="N", easting=7e5, northing=4.2e6, epsg=32634),
-        uncertainty=Uncertainty(ce90_m=2.0, le90_m=0.5, ellipse_major_m=1.0, ellipse_minor_m=1.0,
-                                ellipse_azimuth_deg=0.0),
-    )  # fmt: skip
+        uncertainty=Uncertainty(
+            ce90_m=2.0, le90_m=0.5, ellipse_major_m=1.0, ellipse_minor_m=1.0, ellipse_azimuth_deg=0.0
+        ),
+    )
 
 
 def engine_rate(messages: list[LocalizedObject]) -> float:
@@ -178,9 +184,14 @@ def main() -> int:
     engine = engine_rate(messages)
     with tempfile.TemporaryDirectory(prefix="inus-bench-events-") as tmp, servers(Path(tmp)) as (mqtt_url, uri, db):
         settings = BackendSettings(
-            mongo_uri=uri, database="bench_events", admin_password=PASSWORD, port=0, instance="bench",
-            server="waitress" if importlib.util.find_spec("waitress") else "werkzeug", event_end_after_s=600,
-        )  # fmt: skip
+            mongo_uri=uri,
+            database="bench_events",
+            admin_password=PASSWORD,
+            port=0,
+            instance="bench",
+            server="waitress" if importlib.util.find_spec("waitress") else "werkzeug",
+            event_end_after_s=600,
+        )
         publisher = Bus(BusSettings(url=mqtt_url), service="localization", instance="bench", persistent=False)
         publisher.start()
         baseline = Backend(settings.model_copy(update={"database": "bench_events_base"}), BusSettings(url=mqtt_url))

@@ -221,9 +221,14 @@ def measure(port: int, model: Path, jpegs: Sequence[bytes], workers: int, rate: 
                         cpu_open = cpu_seconds(pids)
                     seq = run.published
                     ref = FrameRef(
-                        asset=ASSET, camera=camera, seq=seq, capture_time=datetime.now(UTC),
-                        width=WIDTH, height=HEIGHT, channels=1,
-                    )  # fmt: skip
+                        asset=ASSET,
+                        camera=camera,
+                        seq=seq,
+                        capture_time=datetime.now(UTC),
+                        width=WIDTH,
+                        height=HEIGHT,
+                        channels=1,
+                    )
                     publisher.publish_frame(FrameHeader(frame=ref), jpegs[seq % len(jpegs)])
                     run.published += 1
                     pause = started[0] + run.published / rate - time.perf_counter()

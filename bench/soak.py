@@ -217,9 +217,16 @@ def run(cameras: int, fps: float, scan_hz: float, seconds: float, warmup_s: floa
             if now >= next_frame:
                 camera = seq % cameras
                 ref = FrameRef(
-                    asset=f"cam{camera:02d}", camera="ir", seq=seq // cameras, capture_time=datetime.now(UTC),
-                    width=WIDTH, height=HEIGHT, channels=1, pose=POSE, pose_quality=PoseQuality.INTERPOLATED,
-                )  # fmt: skip
+                    asset=f"cam{camera:02d}",
+                    camera="ir",
+                    seq=seq // cameras,
+                    capture_time=datetime.now(UTC),
+                    width=WIDTH,
+                    height=HEIGHT,
+                    channels=1,
+                    pose=POSE,
+                    pose_quality=PoseQuality.INTERPOLATED,
+                )
                 source.publish_frame(FrameHeader(frame=ref), frames[seq % len(frames)])
                 seq += 1
                 counts["frames"] += 1
@@ -329,9 +336,11 @@ def main() -> None:
     parser.add_argument("--scan-hz", type=float, default=10.0)
     parser.add_argument("--seconds", type=float, default=600.0)
     parser.add_argument(
-        "--warmup-s", type=float, default=None,
+        "--warmup-s",
+        type=float,
+        default=None,
         help="RSS start is read this long into the stream (default: 10%% of --seconds); see docs/reliability.md",
-    )  # fmt: skip
+    )
     parser.add_argument("--sample-s", type=float, default=30.0, help="RSS timeline period (s)")
     args = parser.parse_args()
     warmup_s = WARMUP_FRACTION * args.seconds if args.warmup_s is None else args.warmup_s

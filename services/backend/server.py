@@ -23,9 +23,13 @@ class HttpServer:
             from waitress.server import create_server
 
             self._server = create_server(
-                app, host=settings.host, port=settings.port, threads=settings.http_threads, ident="inus",
+                app,
+                host=settings.host,
+                port=settings.port,
+                threads=settings.http_threads,
+                ident="inus",
                 channel_timeout=max(120, int(settings.stream_keepalive_s * 4)),
-            )  # fmt: skip
+            )
             self.port = int(self._server.effective_port)
         else:
             from werkzeug.serving import make_server

@@ -38,9 +38,11 @@ class Backend:
         self.metrics = Metrics()
         self.store = Store(settings)
         self.hub = StreamHub(
-            self.store.db, poll_s=settings.stream_poll_s, gap_grace_s=settings.stream_gap_grace_s,
+            self.store.db,
+            poll_s=settings.stream_poll_s,
+            gap_grace_s=settings.stream_gap_grace_s,
             buffer=settings.stream_buffer,
-        )  # fmt: skip
+        )
         bus_config = (bus_settings or BusSettings()).model_copy(
             update={"receive_maximum": settings.ingest_receive_maximum}
         )
@@ -49,17 +51,22 @@ class Backend:
         self.zone_cache = ZoneCache(self.store.db)
         self.lifecycle = Lifecycle(
             LifecycleSettings(
-                end_after_s=settings.event_end_after_s, update_interval_s=settings.event_update_interval_s,
+                end_after_s=settings.event_end_after_s,
+                update_interval_s=settings.event_update_interval_s,
                 trajectory_interval_s=settings.event_trajectory_interval_s,
                 trajectory_max=settings.event_trajectory_max,
             ),
             self.zone_cache.get,
-        )  # fmt: skip
+        )
         self.ingest = Ingest(
-            self.store.db, self.metrics, history_interval_s=settings.history_interval_s,
-            trajectory_interval_s=settings.trajectory_interval_s, lifecycle=self.lifecycle,
-            publish=self.bus.publish, snapshotter=Snapshotter(max_frames=settings.snapshot_frames),
-        )  # fmt: skip
+            self.store.db,
+            self.metrics,
+            history_interval_s=settings.history_interval_s,
+            trajectory_interval_s=settings.trajectory_interval_s,
+            lifecycle=self.lifecycle,
+            publish=self.bus.publish,
+            snapshotter=Snapshotter(max_frames=settings.snapshot_frames),
+        )
         self.ingest.listeners.append(self.hub.wake)
         self.batcher: Batcher | None = None
         db = self.store.db
@@ -69,10 +76,15 @@ class Backend:
             Periodic("event-ends", settings.event_sweep_s, self.ingest.expire),
         ]
         self.context = BackendContext(
-            settings, self.store, self.metrics, self.hub, self.bus, bus_problem=self._bus_problem,
+            settings,
+            self.store,
+            self.metrics,
+            self.hub,
+            self.bus,
+            bus_problem=self._bus_problem,
             ingest_pending=lambda: len(self.batcher) if self.batcher is not None else 0,
             zones_changed=self.zone_cache.invalidate,
-        )  # fmt: skip
+        )
         self.app = create_app(self.context)
 
     def _bus_problem(self) -> str | None:
@@ -104,9 +116,12 @@ class Backend:
             )
         self.hub.start()
         self.batcher = Batcher(
-            self.ingest.store, self.metrics, max_batch=self.settings.ingest_batch_max,
-            wait_s=self.settings.ingest_batch_wait_ms / 1000, max_pending=self.settings.ingest_receive_maximum,
-        )  # fmt: skip
+            self.ingest.store,
+            self.metrics,
+            max_batch=self.settings.ingest_batch_max,
+            wait_s=self.settings.ingest_batch_wait_ms / 1000,
+            max_pending=self.settings.ingest_receive_maximum,
+        )
         for topic_filter in SUBSCRIBED:
             self.bus.subscribe_deferred(topic_filter, self.batcher.put, share_group=SHARE_GROUP)
         if self.settings.snapshot_frames:

@@ -77,13 +77,24 @@ def to_xml(cot: Cot) -> bytes:
     """The CoT 2.0 ``event`` document (UTF-8, with an XML declaration); stale is never before start."""
     stale = max(cot.stale, cot.start)
     root = ET.Element(
-        "event", version="2.0", uid=cot.uid, type=cot.type, how=cot.how,
-        time=cot_time(cot.time), start=cot_time(cot.start), stale=cot_time(stale),
-    )  # fmt: skip
+        "event",
+        version="2.0",
+        uid=cot.uid,
+        type=cot.type,
+        how=cot.how,
+        time=cot_time(cot.time),
+        start=cot_time(cot.start),
+        stale=cot_time(stale),
+    )
     ET.SubElement(
-        root, "point", lat=f"{cot.lat:.7f}", lon=f"{cot.lon:.7f}", hae=_number(cot.hae, 1),
-        ce=_number(cot.ce, 1), le=_number(cot.le, 1),
-    )  # fmt: skip
+        root,
+        "point",
+        lat=f"{cot.lat:.7f}",
+        lon=f"{cot.lon:.7f}",
+        hae=_number(cot.hae, 1),
+        ce=_number(cot.ce, 1),
+        le=_number(cot.le, 1),
+    )
     detail = ET.SubElement(root, "detail")
     if cot.motion is not None:
         ET.SubElement(detail, "track", course=f"{cot.motion.course_deg:.1f}", speed=f"{cot.motion.speed_mps:.2f}")

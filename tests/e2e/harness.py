@@ -177,10 +177,18 @@ def start_platform(
         camera = SyntheticCamera(encoder).start()
         connect_src.append(whep.base_url)
     settings = BackendSettings(
-        mongo_uri=mongo_uri, database=f"e2e_{uuid.uuid4().hex[:12]}", admin_password=ADMIN_PASSWORD,
-        server="werkzeug", port=0, instance=f"e2e{uuid.uuid4().hex[:6]}", webui_dir=WEBUI_DIST,
-        csp_connect_src=connect_src, token_cache_s=0, command_timeout_s=5.0, **(FAST if tuning is None else tuning),
-    )  # fmt: skip
+        mongo_uri=mongo_uri,
+        database=f"e2e_{uuid.uuid4().hex[:12]}",
+        admin_password=ADMIN_PASSWORD,
+        server="werkzeug",
+        port=0,
+        instance=f"e2e{uuid.uuid4().hex[:6]}",
+        webui_dir=WEBUI_DIST,
+        csp_connect_src=connect_src,
+        token_cache_s=0,
+        command_timeout_s=5.0,
+        **(FAST if tuning is None else tuning),
+    )
     backend = Backend(settings, BusSettings(url=f"mqtt://{broker_host}:{broker_port}")).start()
     if not backend.bus.wait_connected(10):
         backend.stop()

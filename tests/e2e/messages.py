@@ -42,59 +42,97 @@ def status(asset: str, camera: str, whep_url: str | None, state: Availability = 
     """An asset's retained status with one camera (1280x720) and its WHEP endpoint."""
     cams = [CameraInfo(camera=camera, width=FRAME_W, height=FRAME_H, stream=StreamState.OK, whep_url=whep_url)]
     return AssetStatus(
-        asset=asset, kind=AssetKind.UAV, state=state, cameras=cams, last_telemetry=utc_now(),
+        asset=asset,
+        kind=AssetKind.UAV,
+        state=state,
+        cameras=cams,
+        last_telemetry=utc_now(),
         reason=None if state is Availability.ONLINE else "connection lost",
-    )  # fmt: skip
+    )
 
 
 def telemetry(asset: str, yaw: float = 45.0) -> Telemetry:
     """A telemetry sample at home."""
     p = pose(yaw=yaw)
     return Telemetry(
-        asset=asset, sample_time=utc_now(), source=TelemetrySource.SIM, position=p.position, platform=p.platform,
-        gimbal=p.gimbal, camera=p.camera,
-    )  # fmt: skip
+        asset=asset,
+        sample_time=utc_now(),
+        source=TelemetrySource.SIM,
+        position=p.position,
+        platform=p.platform,
+        gimbal=p.gimbal,
+        camera=p.camera,
+    )
 
 
 def fix(
-    asset: str, camera: str, object_id: str, lat: float, lon: float, *, label: ObjectClass = ObjectClass.PERSON,
-    seq: int = 0, capture_time: datetime | None = None, speed: float | None = None, heading: float | None = None,
-) -> LocalizedObject:  # fmt: skip
+    asset: str,
+    camera: str,
+    object_id: str,
+    lat: float,
+    lon: float,
+    *,
+    label: ObjectClass = ObjectClass.PERSON,
+    seq: int = 0,
+    capture_time: datetime | None = None,
+    speed: float | None = None,
+    heading: float | None = None,
+) -> LocalizedObject:
     """A localized detection with a 6 m x 3 m error ellipse."""
     return LocalizedObject(
-        source=FixSource.DETECTION, object_id=object_id, asset=asset, camera=camera, frame_seq=seq,
-        capture_time=capture_time or utc_now(), label=label, score=0.87,
+        source=FixSource.DETECTION,
+        object_id=object_id,
+        asset=asset,
+        camera=camera,
+        frame_seq=seq,
+        capture_time=capture_time or utc_now(),
+        label=label,
+        score=0.87,
         box=BBox(x1=600, y1=300, x2=660, y2=420),
         position=GeoPosition(lat=lat, lon=lon, alt_m=0.0),
         utm=UtmPosition(zone=34, hemisphere="N", easting=733_000.0, northing=4_202_000.0, epsg=32634),
-        uncertainty=Uncertainty(ce90_m=6.4, le90_m=2.0, ellipse_major_m=6.0, ellipse_minor_m=3.0,
-                                ellipse_azimuth_deg=30.0),
-        speed_mps=speed, heading_deg=heading,
-    )  # fmt: skip
+        uncertainty=Uncertainty(
+            ce90_m=6.4, le90_m=2.0, ellipse_major_m=6.0, ellipse_minor_m=3.0, ellipse_azimuth_deg=30.0
+        ),
+        speed_mps=speed,
+        heading_deg=heading,
+    )
 
 
 def frame(asset: str, camera: str, seq: int, capture_time: datetime | None = None) -> FrameRef:
     """The reference of one analysis frame with its pose."""
     return FrameRef(
-        asset=asset, camera=camera, seq=seq, capture_time=capture_time or utc_now(), width=FRAME_W, height=FRAME_H,
-        pose=pose(), pose_quality=PoseQuality.INTERPOLATED,
-    )  # fmt: skip
+        asset=asset,
+        camera=camera,
+        seq=seq,
+        capture_time=capture_time or utc_now(),
+        width=FRAME_W,
+        height=FRAME_H,
+        pose=pose(),
+        pose_quality=PoseQuality.INTERPOLATED,
+    )
 
 
 def track(asset: str, camera: str, track_id: str, seq: int, box: BBox, command_id: str | None = None) -> TrackUpdate:
     """A tracking update of one frame."""
     return TrackUpdate(
-        track_id=track_id, frame=frame(asset, camera, seq), tracker=TrackerKind.CSRT, state=TrackState.TRACKING,
-        box=box, confidence=0.9, command_id=command_id,
-    )  # fmt: skip
+        track_id=track_id,
+        frame=frame(asset, camera, seq),
+        tracker=TrackerKind.CSRT,
+        state=TrackState.TRACKING,
+        box=box,
+        confidence=0.9,
+        command_id=command_id,
+    )
 
 
 def detections(asset: str, camera: str, seq: int, capture_time: datetime | None = None) -> Detections:
     """Two detections of one frame."""
     return Detections(
-        frame=frame(asset, camera, seq, capture_time), detector="e2e",
+        frame=frame(asset, camera, seq, capture_time),
+        detector="e2e",
         detections=[
             Detection(box=BBox(x1=100, y1=100, x2=180, y2=260), label=ObjectClass.PERSON, score=0.9),
             Detection(box=BBox(x1=700, y1=400, x2=900, y2=520), label=ObjectClass.VEHICLE, score=0.8),
         ],
-    )  # fmt: skip
+    )

@@ -196,9 +196,10 @@ def test_viewer_sees_everything_but_cannot_command(
             listener.next_message(timeout_s=1.0)
         client = platform.backend.app.test_client()
         refused = client.post(
-            "/api/v1/commands/zoom", json={"asset": ASSET, "camera": CAMERA, "zoom": 2.0},
+            "/api/v1/commands/zoom",
+            json={"asset": ASSET, "camera": CAMERA, "zoom": 2.0},
             headers={"Authorization": f"Bearer {platform.token('viewer')}"},
-        )  # fmt: skip
+        )
         assert refused.status_code == 403
         assert refused.get_json()["error"]["code"] == "forbidden"
         page.screenshot(path=str(artifacts / "viewer.png"))

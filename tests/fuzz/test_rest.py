@@ -24,10 +24,24 @@ pytestmark = [pytest.mark.broker, pytest.mark.mongo]
 ADMIN_PASSWORD = "fuzz-admin-password-93"
 SECRET = "top secret outside the web root"
 ERROR_CODES = {
-    "invalid_request", "invalid_json", "invalid_cursor", "invalid_format", "invalid_last_event_id", "weak_password",
-    "unauthorized", "invalid_credentials", "forbidden", "not_found", "webui_not_built", "method_not_allowed",
-    "payload_too_large", "unsupported_media_type", "user_exists", "last_admin", "rate_limited",
-}  # fmt: skip
+    "invalid_request",
+    "invalid_json",
+    "invalid_cursor",
+    "invalid_format",
+    "invalid_last_event_id",
+    "weak_password",
+    "unauthorized",
+    "invalid_credentials",
+    "forbidden",
+    "not_found",
+    "webui_not_built",
+    "method_not_allowed",
+    "payload_too_large",
+    "unsupported_media_type",
+    "user_exists",
+    "last_admin",
+    "rate_limited",
+}
 """The 4xx codes of docs/api.md."""
 STREAMING = "/api/v1/stream"
 """The live stream never ends by itself: left out of the generated calls (its errors are checked below)."""
@@ -57,9 +71,15 @@ def rest(mqtt_dev_broker: DevBroker, mongo_uri: str, tmp_path_factory: pytest.Te
     (root / "secret.txt").write_text(SECRET)
     db = f"fuzz_{uuid.uuid4().hex[:12]}"
     settings = BackendSettings(
-        mongo_uri=mongo_uri, database=db, admin_password=ADMIN_PASSWORD, server="werkzeug",
-        instance=f"fuzz-{uuid.uuid4().hex[:6]}", webui_dir=webui, token_cache_s=0, login_max_attempts_per_ip=10_000,
-    )  # fmt: skip
+        mongo_uri=mongo_uri,
+        database=db,
+        admin_password=ADMIN_PASSWORD,
+        server="werkzeug",
+        instance=f"fuzz-{uuid.uuid4().hex[:6]}",
+        webui_dir=webui,
+        token_cache_s=0,
+        login_max_attempts_per_ip=10_000,
+    )
     bus = BusSettings(url=mqtt_dev_broker.url, session_expiry_s=0)
     backend = Backend(settings, bus).start()
     try:

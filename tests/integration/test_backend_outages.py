@@ -58,9 +58,15 @@ def nx(tmp_path: Path) -> Iterator[Nx]:
 
 def settings(uri: str, **extra: Any) -> BackendSettings:
     return BackendSettings(
-        mongo_uri=uri, database=f"outage_{uuid.uuid4().hex[:8]}", admin_password=PASSWORD, server="werkzeug",
-        instance="itest", mongo_timeout_ms=300, ingest_batch_wait_ms=2, **extra,
-    )  # fmt: skip
+        mongo_uri=uri,
+        database=f"outage_{uuid.uuid4().hex[:8]}",
+        admin_password=PASSWORD,
+        server="werkzeug",
+        instance="itest",
+        mongo_timeout_ms=300,
+        ingest_batch_wait_ms=2,
+        **extra,
+    )
 
 
 def test_database_outage_holds_messages_until_it_returns(nx: Nx, mqtt_broker: SecuredBroker) -> None:
@@ -71,8 +77,10 @@ def test_database_outage_holds_messages_until_it_returns(nx: Nx, mqtt_broker: Se
     pub = mqtt_broker.users["localization"]
     publisher = Bus(
         BusSettings(url=mqtt_broker.url, username=pub.username, password=pub.password),
-        service="localization", instance="outage-test", persistent=False,
-    )  # fmt: skip
+        service="localization",
+        instance="outage-test",
+        persistent=False,
+    )
     publisher.start()
     client: Any = backend.app.test_client()
     try:

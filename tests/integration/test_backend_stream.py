@@ -45,9 +45,15 @@ def call(url: str, method: str = "GET", body: Any = None, headers: dict[str, str
     parts = urlsplit(url)
     conn = http.client.HTTPConnection(parts.hostname or "127.0.0.1", parts.port, timeout=WAIT_S)
     payload = None if body is None else json.dumps(body)
-    conn.request(method, parts.path + (f"?{parts.query}" if parts.query else ""), payload, {
-        "Content-Type": "application/json", **(headers or {}),
-    })  # fmt: skip
+    conn.request(
+        method,
+        parts.path + (f"?{parts.query}" if parts.query else ""),
+        payload,
+        {
+            "Content-Type": "application/json",
+            **(headers or {}),
+        },
+    )
     response = conn.getresponse()
     data = response.read()
     conn.close()
@@ -111,17 +117,27 @@ def live(request: pytest.FixtureRequest, mqtt_broker: SecuredBroker, mongo_uri: 
     db_name = f"stream_{uuid.uuid4().hex[:12]}"
     creds = mqtt_broker.users["backend"]
     settings = BackendSettings(
-        mongo_uri=mongo_uri, database=db_name, admin_password=PASSWORD, server=request.param, port=0,
-        instance="itest", stream_poll_s=0.05, stream_keepalive_s=1.0, ingest_batch_wait_ms=2, stream_gap_grace_s=0.5,
-    )  # fmt: skip
+        mongo_uri=mongo_uri,
+        database=db_name,
+        admin_password=PASSWORD,
+        server=request.param,
+        port=0,
+        instance="itest",
+        stream_poll_s=0.05,
+        stream_keepalive_s=1.0,
+        ingest_batch_wait_ms=2,
+        stream_gap_grace_s=0.5,
+    )
     backend = Backend(settings, BusSettings(url=mqtt_broker.url, username=creds.username, password=creds.password))
     backend.start()
     server = HttpServer(backend.app, settings).start()
     pub_creds = mqtt_broker.users["localization"]
     publisher = Bus(
         BusSettings(url=mqtt_broker.url, username=pub_creds.username, password=pub_creds.password),
-        service="localization", instance="stream-test", persistent=False,
-    )  # fmt: skip
+        service="localization",
+        instance="stream-test",
+        persistent=False,
+    )
     publisher.start()
     assert publisher.wait_connected(WAIT_S) and backend.bus.wait_connected(WAIT_S)
     status, login = call(f"{server.url}/api/v1/auth/login", "POST", {"username": "admin", "password": PASSWORD})
@@ -156,9 +172,13 @@ def test_events_arrive_live_and_resume_after_reconnect(live: Live) -> None:
     first.close()
 
     missed = publish(live, 4)
-    resumed = SseReader(f"{live.base}/api/v1/stream?channels=localized", {
-        "Authorization": f"Bearer {live.token}", "Last-Event-ID": str(got[-1].id),
-    })  # fmt: skip
+    resumed = SseReader(
+        f"{live.base}/api/v1/stream?channels=localized",
+        {
+            "Authorization": f"Bearer {live.token}",
+            "Last-Event-ID": str(got[-1].id),
+        },
+    )
     again = resumed.take(4)
     assert [LocalizedObject.model_validate_json(e.data).id for e in again] == [m.id for m in missed]
     assert again[0].id > got[-1].id

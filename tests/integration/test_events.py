@@ -33,8 +33,12 @@ PASSWORD = "long-enough-password-7"
 INSTANCE = "itest"  # the suite's one back-end instance name (it takes over the shared-group session)
 T0 = datetime(2026, 3, 1, 10, 0, 0, tzinfo=UTC)
 LAT0, LON0 = 37.9400, 23.6400
-ZONE = {"type": "Polygon", "coordinates": [[[23.6410, 37.9390], [23.6430, 37.9390], [23.6430, 37.9410],
-                                            [23.6410, 37.9410], [23.6410, 37.9390]]]}  # fmt: skip
+ZONE = {
+    "type": "Polygon",
+    "coordinates": [
+        [[23.6410, 37.9390], [23.6430, 37.9390], [23.6430, 37.9410], [23.6410, 37.9410], [23.6410, 37.9390]]
+    ],
+}
 
 
 def creds(broker: SecuredBroker, user: str) -> BusSettings:
@@ -65,10 +69,18 @@ class Env:
 def env(mqtt_broker: SecuredBroker, mongo_uri: str) -> Iterator[Env]:
     db_name = f"events_{uuid.uuid4().hex[:12]}"
     settings = BackendSettings(
-        mongo_uri=mongo_uri, database=db_name, admin_password=ADMIN_PASSWORD, server="werkzeug", instance=INSTANCE,
-        ingest_batch_wait_ms=2, stream_poll_s=0.05, token_cache_s=0, event_end_after_s=1.0,
-        event_update_interval_s=0.5, event_sweep_s=0.1,
-    )  # fmt: skip
+        mongo_uri=mongo_uri,
+        database=db_name,
+        admin_password=ADMIN_PASSWORD,
+        server="werkzeug",
+        instance=INSTANCE,
+        ingest_batch_wait_ms=2,
+        stream_poll_s=0.05,
+        token_cache_s=0,
+        event_end_after_s=1.0,
+        event_update_interval_s=0.5,
+        event_sweep_s=0.1,
+    )
     backend = Backend(settings, creds(mqtt_broker, "backend")).start()
     assert backend.bus.wait_connected(10), backend.bus.last_error
     client = backend.app.test_client()
@@ -77,9 +89,10 @@ def env(mqtt_broker: SecuredBroker, mongo_uri: str) -> Iterator[Env]:
     tokens = {"admin": admin}
     for role in ("viewer", "officer"):
         made = client.post(
-            "/api/v1/users", json={"username": f"{role}1", "role": role, "password": PASSWORD},
+            "/api/v1/users",
+            json={"username": f"{role}1", "role": role, "password": PASSWORD},
             headers={"Authorization": f"Bearer {admin}"},
-        )  # fmt: skip
+        )
         assert made.status_code == 201, made.json
         login: Any = client.post("/api/v1/auth/login", json={"username": f"{role}1", "password": PASSWORD})
         tokens[role] = login.json["token"]
@@ -113,11 +126,20 @@ def env(mqtt_broker: SecuredBroker, mongo_uri: str) -> Iterator[Env]:
 def fix(i: int, camera: str, object_id: str, *, lon_step: float = 1e-5) -> LocalizedObject:
     base = EXAMPLES[TopicKind.LOCALIZED].model_dump()
     fields = {
-        "id": uuid.uuid4().hex, "timestamp": datetime.now(UTC), "source": FixSource.TRACK, "object_id": object_id,
-        "asset": "uav1", "camera": camera, "frame_seq": i, "capture_time": T0 + timedelta(seconds=i * 0.2),
-        "label": ObjectClass.PERSON, "score": 0.95 if i == 40 else 0.6, "speed_mps": None, "heading_deg": None,
+        "id": uuid.uuid4().hex,
+        "timestamp": datetime.now(UTC),
+        "source": FixSource.TRACK,
+        "object_id": object_id,
+        "asset": "uav1",
+        "camera": camera,
+        "frame_seq": i,
+        "capture_time": T0 + timedelta(seconds=i * 0.2),
+        "label": ObjectClass.PERSON,
+        "score": 0.95 if i == 40 else 0.6,
+        "speed_mps": None,
+        "heading_deg": None,
         "position": GeoPosition(lat=LAT0, lon=LON0 + i * lon_step, alt_m=30.0),
-    }  # fmt: skip
+    }
     return LocalizedObject.model_validate({**base, **fields})
 
 
@@ -207,8 +229,10 @@ def test_zone_edits_are_validated_audited_and_streamed(env: Env) -> None:
     assert env.call("GET", path).status_code == 404
     history = env.call("GET", f"{path}/history").json["items"]
     assert [(h["action"], h["by"], h["version"]) for h in history] == [
-        ("created", "officer1", 1), ("updated", "officer1", 2), ("deleted", "officer1", 2),
-    ]  # fmt: skip
+        ("created", "officer1", 1),
+        ("updated", "officer1", 2),
+        ("deleted", "officer1", 2),
+    ]
     mine = streamed(env, after, "zones", made["id"], 3)
     assert len(mine) == 3 and '"deleted":true' in mine[-1]
 

@@ -103,13 +103,22 @@ def fix(
     i: int, *, asset: str, camera: str, object_id: str, source: FixSource = FixSource.DETECTION, tracked: bool = True
 ) -> LocalizedObject:
     return LocalizedObject(
-        source=source, object_id=object_id, tracked=tracked, asset=asset, camera=camera, frame_seq=i,
-        capture_time=T0 + timedelta(seconds=i * 0.2), label=ObjectClass.VEHICLE, score=0.8,
-        box=BBox(x1=1, y1=1, x2=9, y2=9), position=GeoPosition(lat=LAT0, lon=LON0 + i * 2e-5, alt_m=31.0),
+        source=source,
+        object_id=object_id,
+        tracked=tracked,
+        asset=asset,
+        camera=camera,
+        frame_seq=i,
+        capture_time=T0 + timedelta(seconds=i * 0.2),
+        label=ObjectClass.VEHICLE,
+        score=0.8,
+        box=BBox(x1=1, y1=1, x2=9, y2=9),
+        position=GeoPosition(lat=LAT0, lon=LON0 + i * 2e-5, alt_m=31.0),
         utm=UtmPosition(zone=34, hemisphere="N", easting=7e5, northing=4.2e6, epsg=32634),
         uncertainty=Uncertainty(ce90_m=4.2, le90_m=1.1, ellipse_major_m=2, ellipse_minor_m=1, ellipse_azimuth_deg=0),
-        speed_mps=2.0 if i else None, heading_deg=90.0 if i else None,
-    )  # fmt: skip
+        speed_mps=2.0 if i else None,
+        heading_deg=90.0 if i else None,
+    )
 
 
 def status(asset: str, kind: AssetKind, state: Availability = Availability.ONLINE) -> AssetStatus:
@@ -120,9 +129,12 @@ def status(asset: str, kind: AssetKind, state: Availability = Availability.ONLIN
 
 def sample(asset: str, i: int, lat: float, lon: float) -> Telemetry:
     return Telemetry(
-        asset=asset, sample_time=T0 + timedelta(seconds=i), source=TelemetrySource.SIM,
-        position=GeoPosition(lat=lat, lon=lon + i * 1e-5, alt_m=120.0), velocity=VelocityNED(north=3, east=4, down=0),
-    )  # fmt: skip
+        asset=asset,
+        sample_time=T0 + timedelta(seconds=i),
+        source=TelemetrySource.SIM,
+        position=GeoPosition(lat=lat, lon=lon + i * 1e-5, alt_m=120.0),
+        velocity=VelocityNED(north=3, east=4, down=0),
+    )
 
 
 def report(group: str, k: int, usvs: list[str]) -> ObstacleReport:
@@ -130,12 +142,16 @@ def report(group: str, k: int, usvs: list[str]) -> ObstacleReport:
     drift = k * 1.0 / 111_000
     obstacles = [
         Obstacle(
-            obstacle_id=f"{group}-{k}-{n}", position=GeoPosition(lat=LAT0 + 0.001 * n + drift, lon=LON0, alt_m=0.5),
-            size=ObstacleSize(length_m=4 + n, width_m=2, height_m=1), heading_deg=10.0, seen_by=usvs,
-            confidence=0.9, n_points=100,
+            obstacle_id=f"{group}-{k}-{n}",
+            position=GeoPosition(lat=LAT0 + 0.001 * n + drift, lon=LON0, alt_m=0.5),
+            size=ObstacleSize(length_m=4 + n, width_m=2, height_m=1),
+            heading_deg=10.0,
+            seen_by=usvs,
+            confidence=0.9,
+            n_points=100,
         )
         for n in range(2)
-    ]  # fmt: skip
+    ]
     return ObstacleReport(group=group, capture_time=T0 + timedelta(seconds=k), usvs=usvs, obstacles=obstacles)
 
 
@@ -231,10 +247,12 @@ def test_tracks_obstacles_and_assets_reach_the_listener_at_their_payload_positio
                 mast_cot = listener.latest(f"INUS-asset-{mast}")
                 done = [listener.latest(u) for u in obstacle_uids]
                 return (
-                    last_fix is not None and last_fix.start == fixes[-1].capture_time
-                    and mast_cot is not None and mast_cot.stale == mast_cot.start
+                    last_fix is not None
+                    and last_fix.start == fixes[-1].capture_time
+                    and mast_cot is not None
+                    and mast_cot.stale == mast_cot.start
                     and all(d is not None and d.start == reports[-1].capture_time for d in done)
-                )  # fmt: skip
+                )
 
             assert wait_until(complete, 10), [p.uid for p in listener.received]
             bridge.stop()
@@ -279,12 +297,18 @@ def test_cot_positions_match_the_back_end_store(mqtt_broker: SecuredBroker, mong
     uav, usv, group, camera = f"uav{tag}", f"usv{tag}", f"harbour{tag}", "rgb"
     backend = Backend(
         BackendSettings(
-            mongo_uri=mongo_uri, database=f"cot_{tag}", admin_password=ADMIN_PASSWORD, server="werkzeug",
-            instance=BACKEND_INSTANCE, ingest_batch_wait_ms=2, event_end_after_s=1.0, event_update_interval_s=0.5,
+            mongo_uri=mongo_uri,
+            database=f"cot_{tag}",
+            admin_password=ADMIN_PASSWORD,
+            server="werkzeug",
+            instance=BACKEND_INSTANCE,
+            ingest_batch_wait_ms=2,
+            event_end_after_s=1.0,
+            event_update_interval_s=0.5,
             event_sweep_s=0.1,
         ),
         _creds(mqtt_broker, "backend"),
-    ).start()  # fmt: skip
+    ).start()
     listener = Listener("tcp")
     sender = CotSender(listener.url)
     bridge = CotBridge(EventsSettings(tak_url=listener.url, min_interval_s=0.2), sender).start()

@@ -217,9 +217,15 @@ def localized(i: int) -> LocalizedObject:
     assert isinstance(base, LocalizedObject)
     t0 = datetime(2026, 3, 1, 10, 0, tzinfo=UTC)
     return base.model_copy(
-        update={"id": new_id(), "timestamp": datetime.now(UTC), "object_id": f"obj{i % 7}", "camera": f"cam{i % 4}",
-                "frame_seq": i, "capture_time": t0 + timedelta(seconds=i)}
-    )  # fmt: skip
+        update={
+            "id": new_id(),
+            "timestamp": datetime.now(UTC),
+            "object_id": f"obj{i % 7}",
+            "camera": f"cam{i % 4}",
+            "frame_seq": i,
+            "capture_time": t0 + timedelta(seconds=i),
+        }
+    )
 
 
 def test_two_backends_share_the_ingest_and_store_each_event_once(
@@ -229,13 +235,18 @@ def test_two_backends_share_the_ingest_and_store_each_event_once(
     backends = [
         Backend(
             BackendSettings(
-                mongo_uri=mongo_uri, database=mongo_db_name, admin_password="scale-admin-pass-42", server="werkzeug",
-                instance=f"scale{i}", ingest_batch_wait_ms=2, stream_poll_s=0.05,
+                mongo_uri=mongo_uri,
+                database=mongo_db_name,
+                admin_password="scale-admin-pass-42",
+                server="werkzeug",
+                instance=f"scale{i}",
+                ingest_batch_wait_ms=2,
+                stream_poll_s=0.05,
             ),
             settings_for(own_broker, "backend"),
         )
         for i in range(2)
-    ]  # fmt: skip
+    ]
     publisher = Bus(settings_for(own_broker, "localization"), service="localization", instance="pub", persistent=False)
     client: MongoClient[dict[str, Any]] = MongoClient(mongo_uri, serverSelectionTimeoutMS=5000)
     messages = [localized(i) for i in range(count)]

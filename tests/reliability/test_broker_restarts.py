@@ -92,9 +92,12 @@ def stream_through_restarts(
     producer_bus = BusSettings(url=broker.url, reconnect_min_s=1, reconnect_max_s=1)  # resends for 30 s (default)
     consumer_bus = BusSettings(url=broker.url, reconnect_min_s=consumer_delay_s, reconnect_max_s=consumer_delay_s)
     settings = BackendSettings(
-        mongo_uri=mongo_uri, database=db_name, admin_password="restart-admin-password-5", server="werkzeug",
+        mongo_uri=mongo_uri,
+        database=db_name,
+        admin_password="restart-admin-password-5",
+        server="werkzeug",
         instance=f"r{uuid.uuid4().hex[:6]}",
-    )  # fmt: skip
+    )
     producer = Bus(producer_bus, service="localization", instance="restarts")  # persistent: resends after reconnect
     sent: list[tuple[str, mqtt.MQTTMessageInfo]] = []
     stop = threading.Event()

@@ -83,5 +83,7 @@ def test_a_slow_consumer_drops_frames_but_never_events(mqtt_dev_broker: DevBroke
     assert frames_seen == sorted(frames_seen)  # the oldest are dropped; order is kept
     assert 0 < deepest[0] <= settings.frame_buffer
     assert rss_growth < RSS_LIMIT, f"RSS grew by {rss_growth / 1e6:.1f} MB"
-    print(f"frames received {frames_received}, handled {len(frames_seen)}, dropped {stats['dropped']}, "
-          f"events {len(events_seen)}/{EVENTS}, RSS growth {rss_growth / 1e6:.1f} MB")  # fmt: skip
+    print(
+        f"frames received {frames_received}, handled {len(frames_seen)}, dropped {stats['dropped']}, "
+        f"events {len(events_seen)}/{EVENTS}, RSS growth {rss_growth / 1e6:.1f} MB"
+    )

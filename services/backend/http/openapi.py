@@ -46,9 +46,14 @@ def _parameters(spec: RouteSpec) -> list[dict[str, Any]]:
             params.append(param)
     if spec.rule.endswith("/stream"):
         params.append(
-            {"name": "Last-Event-ID", "in": "header", "required": False, "schema": {"type": "string"},
-             "description": "Resume after this event id (sent by EventSource on reconnect)"}
-        )  # fmt: skip
+            {
+                "name": "Last-Event-ID",
+                "in": "header",
+                "required": False,
+                "schema": {"type": "string"},
+                "description": "Resume after this event id (sent by EventSource on reconnect)",
+            }
+        )
     return params
 
 

@@ -66,9 +66,19 @@ class Api:
 
         def decorate(fn: Callable[..., Any]) -> Callable[..., Response]:
             spec = RouteSpec(
-                method, self.prefix + rule, f"{self.blueprint.name}.{fn.__name__}", summary, self.tag, role,
-                query, body, response, status, media, token_in_query,
-            )  # fmt: skip
+                method,
+                self.prefix + rule,
+                f"{self.blueprint.name}.{fn.__name__}",
+                summary,
+                self.tag,
+                role,
+                query,
+                body,
+                response,
+                status,
+                media,
+                token_in_query,
+            )
             self.specs.append(spec)
 
             @functools.wraps(fn)

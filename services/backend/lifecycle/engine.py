@@ -81,9 +81,11 @@ class Lifecycle:
                 self.active[key] = state
             else:
                 state.add(
-                    fix, wall, trajectory_interval_s=self.settings.trajectory_interval_s,
+                    fix,
+                    wall,
+                    trajectory_interval_s=self.settings.trajectory_interval_s,
                     trajectory_max=self.settings.trajectory_max,
-                )  # fmt: skip
+                )
             self._alerts += evaluate(state, zones)
             self._dirty[state.event_id] = state
 

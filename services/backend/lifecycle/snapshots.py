@@ -49,8 +49,11 @@ def crop(image: bytes, fix: LocalizedObject, *, size_px: int, quality: int) -> t
     part = frame[y1:y2, x1:x2]
     scale = min(1.0, size_px / max(part.shape[:2]))
     if scale < 1.0:
-        part = cv2.resize(part, (max(1, round(part.shape[1] * scale)), max(1, round(part.shape[0] * scale))),
-                          interpolation=cv2.INTER_AREA)  # fmt: skip
+        part = cv2.resize(
+            part,
+            (max(1, round(part.shape[1] * scale)), max(1, round(part.shape[0] * scale))),
+            interpolation=cv2.INTER_AREA,
+        )
     ok, encoded = cv2.imencode(".jpg", part, [cv2.IMWRITE_JPEG_QUALITY, quality])
     if not ok:
         return None
@@ -66,9 +69,14 @@ class Snapshotter:
     """
 
     def __init__(
-        self, *, max_frames: int = 64, max_pending: int = 1024, size_px: int = 160, quality: int = 80,
+        self,
+        *,
+        max_frames: int = 64,
+        max_pending: int = 1024,
+        size_px: int = 160,
+        quality: int = 80,
         min_gain: float = 0.02,
-    ) -> None:  # fmt: skip
+    ) -> None:
         self.max_frames = max_frames
         self.max_pending = max_pending
         self.size_px = size_px

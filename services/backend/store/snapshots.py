@@ -21,10 +21,16 @@ def snapshot_writes(shots: list[Snapshot], now: datetime) -> Writes:
     ops = []
     for s in shots:
         doc = {
-            "jpeg": Binary(s.jpeg), "object_id": s.object_id, "frame_seq": s.frame_seq, "score": s.score,
-            "capture_time": s.capture_time.isoformat(), "width": s.width, "height": s.height,
-            "sk": sort_key(s.capture_time, s.event_id), "stored_at": now.isoformat(),
-        }  # fmt: skip
+            "jpeg": Binary(s.jpeg),
+            "object_id": s.object_id,
+            "frame_seq": s.frame_seq,
+            "score": s.score,
+            "capture_time": s.capture_time.isoformat(),
+            "width": s.width,
+            "height": s.height,
+            "sk": sort_key(s.capture_time, s.event_id),
+            "stored_at": now.isoformat(),
+        }
         ops.append((SNAPSHOTS, UpdateOne({"_id": s.event_id, "score": {"$lt": s.score}}, {"$set": doc}, upsert=True)))
     return Writes(updates=ops)
 

@@ -27,9 +27,15 @@ def frame(seq: int, camera: str = "rgb") -> tuple[FrameHeader, bytes]:
 def fix(seq: int, score: float = 0.8, camera: str = "rgb") -> LocalizedObject:
     base = LocalizedObject.model_validate(EXAMPLES[TopicKind.LOCALIZED].model_dump())
     return base.model_copy(
-        update={"asset": "uav1", "camera": camera, "frame_seq": seq, "score": score,
-                "box": BBox(x1=50, y1=20, x2=70, y2=80), "capture_time": datetime(2026, 1, 1, tzinfo=UTC)}
-    )  # fmt: skip
+        update={
+            "asset": "uav1",
+            "camera": camera,
+            "frame_seq": seq,
+            "score": score,
+            "box": BBox(x1=50, y1=20, x2=70, y2=80),
+            "capture_time": datetime(2026, 1, 1, tzinfo=UTC),
+        }
+    )
 
 
 def test_a_fix_whose_frame_went_by_is_not_kept_waiting() -> None:

@@ -89,6 +89,19 @@ def parse_cot(data: bytes) -> Parsed:
     if video is not None and not (video_url or "").startswith(("http://", "https://")):
         raise InvalidCot(f"__video without an http(s) url: {video_url!r}")
     return Parsed(
-        root, root.get("uid", ""), root.get("type", ""), time, start, stale, lat, lon, hae, ce, le,
-        contact.get("callsign", ""), course, speed, video_url,
-    )  # fmt: skip
+        root,
+        root.get("uid", ""),
+        root.get("type", ""),
+        time,
+        start,
+        stale,
+        lat,
+        lon,
+        hae,
+        ce,
+        le,
+        contact.get("callsign", ""),
+        course,
+        speed,
+        video_url,
+    )

@@ -25,25 +25,47 @@ class Clock:
         return self.now
 
 
-def fix(i: int, *, object_id: str = "t1", lon: float | None = None, label: ObjectClass = ObjectClass.PERSON,
-        score: float = 0.5, fps: float = 5.0, speed: float | None = None) -> LocalizedObject:  # fmt: skip
+def fix(
+    i: int,
+    *,
+    object_id: str = "t1",
+    lon: float | None = None,
+    label: ObjectClass = ObjectClass.PERSON,
+    score: float = 0.5,
+    fps: float = 5.0,
+    speed: float | None = None,
+) -> LocalizedObject:
     t = T0 + timedelta(seconds=i / fps)
     return LocalizedObject(
-        source=FixSource.TRACK, object_id=object_id, asset="uav1", camera="rgb", frame_seq=i, capture_time=t,
-        label=label, score=score, box=BBox(x1=10, y1=10, x2=20, y2=30),
+        source=FixSource.TRACK,
+        object_id=object_id,
+        asset="uav1",
+        camera="rgb",
+        frame_seq=i,
+        capture_time=t,
+        label=label,
+        score=score,
+        box=BBox(x1=10, y1=10, x2=20, y2=30),
         position=GeoPosition(lat=LAT0, lon=LON0 + i * 1e-5 if lon is None else lon, alt_m=30.0),
         utm=UtmPosition(zone=34, hemisphere="N", easting=700000.0 + i, northing=4200000.0, epsg=32634),
-        uncertainty=Uncertainty(ce90_m=2.0, le90_m=0.5, ellipse_major_m=1.0, ellipse_minor_m=1.0,
-                                ellipse_azimuth_deg=0.0),
+        uncertainty=Uncertainty(
+            ce90_m=2.0, le90_m=0.5, ellipse_major_m=1.0, ellipse_minor_m=1.0, ellipse_azimuth_deg=0.0
+        ),
         speed_mps=speed,
-    )  # fmt: skip
+    )
 
 
 def zone(**kw: object) -> ZoneRule:
     base: dict[str, object] = dict(
-        zone_id="z1", name="pier", rings=SQUARE, classes=frozenset({ObjectClass.PERSON}), on_entry=True,
-        dwell_s=None, max_speed_mps=None, severity=Severity.CRITICAL,
-    )  # fmt: skip
+        zone_id="z1",
+        name="pier",
+        rings=SQUARE,
+        classes=frozenset({ObjectClass.PERSON}),
+        on_entry=True,
+        dwell_s=None,
+        max_speed_mps=None,
+        severity=Severity.CRITICAL,
+    )
     base.update(kw)
     return ZoneRule(**base)  # type: ignore[arg-type]
 

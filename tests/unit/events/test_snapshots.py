@@ -27,9 +27,15 @@ def frame(seq: int) -> tuple[FrameHeader, bytes]:
 def fix(seq: int, score: float) -> LocalizedObject:
     base = LocalizedObject.model_validate(EXAMPLES[TopicKind.LOCALIZED].model_dump())
     return base.model_copy(
-        update={"asset": "uav1", "camera": "rgb", "frame_seq": seq, "score": score,
-                "box": BBox(x1=200, y1=100, x2=260, y2=300), "capture_time": datetime(2026, 1, 1, tzinfo=UTC)}
-    )  # fmt: skip
+        update={
+            "asset": "uav1",
+            "camera": "rgb",
+            "frame_seq": seq,
+            "score": score,
+            "box": BBox(x1=200, y1=100, x2=260, y2=300),
+            "capture_time": datetime(2026, 1, 1, tzinfo=UTC),
+        }
+    )
 
 
 def test_frame_first_then_fix_gives_a_crop_of_the_object() -> None:

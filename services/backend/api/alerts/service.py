@@ -25,9 +25,10 @@ SERVICE = "backend"
 def list_alerts(*, db: Db, query: AlertQuery, window: Window) -> tuple[list[Alert], str | None]:
     """A page of alerts and the key to continue after."""
     where = alerts.conditions(
-        kinds=[k.value for k in query.kind or []], severities=[s.value for s in query.severity or []],
+        kinds=[k.value for k in query.kind or []],
+        severities=[s.value for s in query.severity or []],
         open_only=query.open,
-    )  # fmt: skip
+    )
     docs, after = alerts.find_page(db, where=where, window=window, limit=query.limit)
     return [alerts.to_alert(d) for d in docs], after
 

@@ -25,9 +25,14 @@ _GEO = ("application/json", formats.GEOJSON)
 
 
 @api.route(
-    "GET", "/assets", summary="List assets: status and newest pose", role=Role.VIEWER, query=AssetQuery,
-    response=AssetList, media=_GEO,
-)  # fmt: skip
+    "GET",
+    "/assets",
+    summary="List assets: status and newest pose",
+    role=Role.VIEWER,
+    query=AssetQuery,
+    response=AssetList,
+    media=_GEO,
+)
 def list_assets(query: AssetQuery) -> AssetList | Response:
     """JSON, or GeoJSON points at each asset's newest position."""
     items = service.list_assets(db=ctx().store.db, names=query.asset)
@@ -37,9 +42,14 @@ def list_assets(query: AssetQuery) -> AssetList | Response:
 
 
 @api.route(
-    "GET", "/assets/<asset>", summary="One asset", role=Role.VIEWER, query=AssetFormatQuery, response=AssetItem,
+    "GET",
+    "/assets/<asset>",
+    summary="One asset",
+    role=Role.VIEWER,
+    query=AssetFormatQuery,
+    response=AssetItem,
     media=_GEO,
-)  # fmt: skip
+)
 def get_asset(asset: str, query: AssetFormatQuery) -> AssetItem | Response:
     """JSON, or a GeoJSON Feature."""
     item = service.get_asset(db=ctx().store.db, name=asset)
@@ -51,9 +61,14 @@ def get_asset(asset: str, query: AssetFormatQuery) -> AssetItem | Response:
 
 
 @api.route(
-    "GET", "/assets/<asset>/telemetry", summary="An asset's downsampled telemetry track", role=Role.VIEWER,
-    query=TelemetryQuery, response=TelemetryPage, media=_GEO,
-)  # fmt: skip
+    "GET",
+    "/assets/<asset>/telemetry",
+    summary="An asset's downsampled telemetry track",
+    role=Role.VIEWER,
+    query=TelemetryQuery,
+    response=TelemetryPage,
+    media=_GEO,
+)
 def telemetry(asset: str, query: TelemetryQuery) -> TelemetryPage | Response:
     """Time range and cursor pagination over the track."""
     items, after = service.telemetry_track(db=ctx().store.db, asset=asset, window=query.window(), limit=query.limit)

@@ -39,36 +39,56 @@ def get_command(command_id: str) -> CommandRecord:
 
 
 @api.route(
-    "POST", "/zoom", summary="Set a camera's zoom", role=Role.OFFICER, body=ZoomRequest, response=CommandRecord,
+    "POST",
+    "/zoom",
+    summary="Set a camera's zoom",
+    role=Role.OFFICER,
+    body=ZoomRequest,
+    response=CommandRecord,
     status=202,
-)  # fmt: skip
+)
 def zoom(body: ZoomRequest) -> CommandRecord:
     """Sent as a ZoomCommand."""
     return service.issue(context=ctx(), kind=CommandKind.ZOOM, request=body, user=current().username)
 
 
 @api.route(
-    "POST", "/point", summary="Point a camera at a location or pixel", role=Role.OFFICER, body=PointRequest,
-    response=CommandRecord, status=202,
-)  # fmt: skip
+    "POST",
+    "/point",
+    summary="Point a camera at a location or pixel",
+    role=Role.OFFICER,
+    body=PointRequest,
+    response=CommandRecord,
+    status=202,
+)
 def point(body: PointRequest) -> CommandRecord:
     """Sent as a PointCommand."""
     return service.issue(context=ctx(), kind=CommandKind.POINT, request=body, user=current().username)
 
 
 @api.route(
-    "POST", "/track/start", summary="Start tracking a box drawn on the video", role=Role.OFFICER,
-    body=TrackStartRequest, response=CommandRecord, status=202,
-)  # fmt: skip
+    "POST",
+    "/track/start",
+    summary="Start tracking a box drawn on the video",
+    role=Role.OFFICER,
+    body=TrackStartRequest,
+    response=CommandRecord,
+    status=202,
+)
 def track_start(body: TrackStartRequest) -> CommandRecord:
     """Sent as a TrackStartCommand; the acknowledgement carries the new track id."""
     return service.issue(context=ctx(), kind=CommandKind.TRACK_START, request=body, user=current().username)
 
 
 @api.route(
-    "POST", "/track/stop", summary="Stop a track", role=Role.OFFICER, body=TrackStopRequest, response=CommandRecord,
+    "POST",
+    "/track/stop",
+    summary="Stop a track",
+    role=Role.OFFICER,
+    body=TrackStopRequest,
+    response=CommandRecord,
     status=202,
-)  # fmt: skip
+)
 def track_stop(body: TrackStopRequest) -> CommandRecord:
     """Sent as a TrackStopCommand."""
     return service.issue(context=ctx(), kind=CommandKind.TRACK_STOP, request=body, user=current().username)

@@ -15,12 +15,37 @@ from services.backend.store.query import Window
 from shared.contracts.localization import LocalizedObject
 
 CSV_COLUMNS = (
-    "id", "capture_time", "label", "score", "source", "object_id", "asset", "camera", "frame_seq",
-    "position.lat", "position.lon", "position.alt_m", "position.alt_ref",
-    "utm.zone", "utm.hemisphere", "utm.easting", "utm.northing", "utm.epsg",
-    "uncertainty.ce90_m", "uncertainty.le90_m", "uncertainty.ellipse_major_m", "uncertainty.ellipse_minor_m",
-    "uncertainty.ellipse_azimuth_deg", "speed_mps", "heading_deg", "box.x1", "box.y1", "box.x2", "box.y2", "timestamp",
-)  # fmt: skip
+    "id",
+    "capture_time",
+    "label",
+    "score",
+    "source",
+    "object_id",
+    "asset",
+    "camera",
+    "frame_seq",
+    "position.lat",
+    "position.lon",
+    "position.alt_m",
+    "position.alt_ref",
+    "utm.zone",
+    "utm.hemisphere",
+    "utm.easting",
+    "utm.northing",
+    "utm.epsg",
+    "uncertainty.ce90_m",
+    "uncertainty.le90_m",
+    "uncertainty.ellipse_major_m",
+    "uncertainty.ellipse_minor_m",
+    "uncertainty.ellipse_azimuth_deg",
+    "speed_mps",
+    "heading_deg",
+    "box.x1",
+    "box.y1",
+    "box.x2",
+    "box.y2",
+    "timestamp",
+)
 
 
 def _where(query: EventQuery) -> dict[str, Any]:

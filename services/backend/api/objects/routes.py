@@ -15,14 +15,23 @@ from shared.contracts.events import ObjectEvent
 api = Api("objects", "objects", "/api/v1/objects")
 
 
-@api.route("GET", "", summary="List object events (one per tracked object)", role=Role.VIEWER, query=ObjectQuery,
-           response=ObjectPage)  # fmt: skip
+@api.route(
+    "GET",
+    "",
+    summary="List object events (one per tracked object)",
+    role=Role.VIEWER,
+    query=ObjectQuery,
+    response=ObjectPage,
+)
 def list_objects(query: ObjectQuery) -> ObjectPage:
     """Newest last-seen first unless sorted otherwise."""
     where = objects.conditions(
-        labels=[v.value for v in query.label or []], assets=query.asset, cameras=query.camera,
-        phases=[p.value for p in query.phase or []], min_score=query.min_score,
-    )  # fmt: skip
+        labels=[v.value for v in query.label or []],
+        assets=query.asset,
+        cameras=query.camera,
+        phases=[p.value for p in query.phase or []],
+        min_score=query.min_score,
+    )
     docs, after = objects.find_page(ctx().store.db, where=where, window=query.window(), limit=query.limit)
     return ObjectPage(items=[objects.to_event(d) for d in docs], next_cursor=query.next_cursor(after))
 
@@ -40,9 +49,12 @@ snapshots_api = Api("snapshots", "events", "/api/v1/events")
 
 
 @snapshots_api.route(
-    "GET", "/<event_id>/snapshot", summary="JPEG crop of an object event's best-scored fix (event id or track id)",
-    role=Role.VIEWER, media=("image/jpeg",),
-)  # fmt: skip
+    "GET",
+    "/<event_id>/snapshot",
+    summary="JPEG crop of an object event's best-scored fix (event id or track id)",
+    role=Role.VIEWER,
+    media=("image/jpeg",),
+)
 def event_snapshot(event_id: str) -> Response:
     """By object event id, or by track id (the newest event of that track, as the event list groups by track).
 

@@ -15,9 +15,14 @@ api = Api("obstacles", "obstacles", "/api/v1/obstacles")
 
 
 @api.route(
-    "GET", "", summary="List USV obstacles", role=Role.VIEWER, query=ObstacleQuery, response=ObstaclePage,
+    "GET",
+    "",
+    summary="List USV obstacles",
+    role=Role.VIEWER,
+    query=ObstacleQuery,
+    response=ObstaclePage,
     media=("application/json", formats.GEOJSON),
-)  # fmt: skip
+)
 def list_obstacles(query: ObstacleQuery) -> ObstaclePage | Response:
     """JSON or GeoJSON."""
     items, after = service.list_obstacles(db=ctx().store.db, query=query, window=query.window())

@@ -26,9 +26,14 @@ def _resume_point(query: StreamQuery) -> int | None:
 
 
 @api.route(
-    "GET", "/stream", summary="Live updates as Server-Sent Events", role=Role.VIEWER, query=StreamQuery,
-    media=(EVENT_STREAM,), token_in_query=True,
-)  # fmt: skip
+    "GET",
+    "/stream",
+    summary="Live updates as Server-Sent Events",
+    role=Role.VIEWER,
+    query=StreamQuery,
+    media=(EVENT_STREAM,),
+    token_in_query=True,
+)
 def stream(query: StreamQuery) -> Response:
     """Each event's id is the store sequence; reconnect with Last-Event-ID to get what was missed."""
     context = ctx()
@@ -36,9 +41,12 @@ def stream(query: StreamQuery) -> Response:
     after = context.hub.head if resume is None else min(resume, context.hub.head)
     channels = query.channels or sorted(CHANNELS)
     body = sse.events(
-        context.hub, after=after, channels=channels, keepalive_s=context.settings.stream_keepalive_s,
+        context.hub,
+        after=after,
+        channels=channels,
+        keepalive_s=context.settings.stream_keepalive_s,
         metrics=context.metrics,
-    )  # fmt: skip
+    )
     response = Response(body, mimetype=EVENT_STREAM)
     response.headers["Cache-Control"] = "no-cache"
     response.headers["X-Accel-Buffering"] = "no"

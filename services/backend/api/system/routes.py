@@ -60,8 +60,9 @@ def index() -> Response:
     return _send(ctx().settings.webui_dir, "index.html")
 
 
-@web.route("GET", "/<path:path>", summary="The web workstation's files (and its client-side routes)", role=None,
-           media=(HTML,))  # fmt: skip
+@web.route(
+    "GET", "/<path:path>", summary="The web workstation's files (and its client-side routes)", role=None, media=(HTML,)
+)
 def webui_file(path: str) -> Response:
     """A file of webui/dist; paths without a file extension are client routes and get index.html."""
     if path.startswith("api/"):

@@ -31,9 +31,14 @@ def list_tracks(query: TrackQuery) -> TrackPage | Response:
 
 
 @api.route(
-    "GET", "/<track_id>", summary="One track with its trajectory", role=Role.VIEWER, query=TrackFormatQuery,
-    response=TrackDetail, media=_GEO,
-)  # fmt: skip
+    "GET",
+    "/<track_id>",
+    summary="One track with its trajectory",
+    role=Role.VIEWER,
+    query=TrackFormatQuery,
+    response=TrackDetail,
+    media=_GEO,
+)
 def get_track(track_id: str, query: TrackFormatQuery) -> TrackDetail | Response:
     """JSON, or a GeoJSON Feature (LineString)."""
     context = ctx()

@@ -88,9 +88,14 @@ def list_tokens() -> TokenList:
 
 
 @api.route(
-    "POST", "/tokens", summary="Create an API token for a C2 system", role=Role.ADMIN, body=TokenCreate,
-    response=TokenCreated, status=201,
-)  # fmt: skip
+    "POST",
+    "/tokens",
+    summary="Create an API token for a C2 system",
+    role=Role.ADMIN,
+    body=TokenCreate,
+    response=TokenCreated,
+    status=201,
+)
 def create_token(body: TokenCreate) -> TokenCreated:
     """The secret is in this response only; the store keeps its SHA-256."""
     return service.create_token(context=ctx(), body=body, by=current().username)

@@ -76,9 +76,15 @@ def login(*, context: BackendContext, username: str, password: str, client: str)
     token = new_token()
     expires = now + timedelta(seconds=context.settings.session_ttl_s)
     users.add_token(
-        db, digest=digest(token), user=username, kind=SESSION, name="login", created_by=username, now=now,
+        db,
+        digest=digest(token),
+        user=username,
+        kind=SESSION,
+        name="login",
+        created_by=username,
+        now=now,
         expires_at=expires,
-    )  # fmt: skip
+    )
     return LoginResponse(token=token, expires_at=expires, user=user_item(user))
 
 
@@ -93,9 +99,13 @@ def create_user(*, context: BackendContext, body: UserCreate, by: str) -> UserIt
     _check_password(context.settings, body.username, body.password)
     try:
         doc = users.create_user(
-            context.store.db, username=body.username, role=body.role.value, password_hash=hash_password(body.password),
-            created_by=by, now=utc_now(),
-        )  # fmt: skip
+            context.store.db,
+            username=body.username,
+            role=body.role.value,
+            password_hash=hash_password(body.password),
+            created_by=by,
+            now=utc_now(),
+        )
     except users.UserExists as exc:
         raise ApiError(409, "user_exists", f"user {body.username!r} exists already") from exc
     logger.info("%s created user %s (%s)", by, body.username, body.role.value)
@@ -183,9 +193,13 @@ def ensure_admin(*, db: Db, settings: BackendSettings) -> str | None:
         generated = password = secrets.token_urlsafe(18)
     try:
         users.create_user(
-            db, username=settings.admin_username, role=Role.ADMIN.value, password_hash=hash_password(password),
-            created_by="environment", now=utc_now(),
-        )  # fmt: skip
+            db,
+            username=settings.admin_username,
+            role=Role.ADMIN.value,
+            password_hash=hash_password(password),
+            created_by="environment",
+            now=utc_now(),
+        )
     except users.UserExists:
         return None
     logger.info("created the initial admin %s", settings.admin_username)

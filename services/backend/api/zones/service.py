@@ -30,10 +30,16 @@ Action = Literal["created", "updated", "deleted"]
 def _announce(context: BackendContext, action: Action, found: Zone, user: str) -> None:
     now = utc_now()
     entry = {
-        "_id": new_id(), "seq": allocate(context.store.db, 1), "sk": sort_key(now, found.id), "zone_id": found.id,
-        "action": action, "by": user, "at": now.isoformat(), "version": found.version,
+        "_id": new_id(),
+        "seq": allocate(context.store.db, 1),
+        "sk": sort_key(now, found.id),
+        "zone_id": found.id,
+        "action": action,
+        "by": user,
+        "at": now.isoformat(),
+        "version": found.version,
         "zone": None if action == "deleted" else found.model_dump(mode="json"),
-    }  # fmt: skip
+    }
     zones.log(context.store.db, entry)
     context.zones_changed()
     context.hub.wake()
@@ -45,8 +51,16 @@ def create(*, context: BackendContext, body: ZoneCreate, user: str) -> Zone:
     now = utc_now().isoformat()
     ident = new_id()
     fields = body.model_dump(mode="json")
-    doc = {**fields, "_id": ident, "version": 1, "created_by": user, "created_at": now, "updated_by": user,
-           "updated_at": now, "created_key": sort_key(utc_now(), ident)}  # fmt: skip
+    doc = {
+        **fields,
+        "_id": ident,
+        "version": 1,
+        "created_by": user,
+        "created_at": now,
+        "updated_by": user,
+        "updated_at": now,
+        "created_key": sort_key(utc_now(), ident),
+    }
     zones.insert(context.store.db, doc)
     made = zone(doc)
     _announce(context, "created", made, user)
@@ -62,8 +76,13 @@ def update(*, context: BackendContext, zone_id: str, body: ZoneUpdate, user: str
     changes = body.model_dump(mode="json", exclude_unset=True)
     if any(changes.get(k, 0) is None for k in ("name", "geometry", "classes", "on_entry", "severity")):
         raise ApiError(400, "invalid_request", "name, geometry, classes, on_entry and severity cannot be null")
-    new = {**doc, **changes, "version": int(doc["version"]) + 1, "updated_by": user,
-           "updated_at": utc_now().isoformat()}  # fmt: skip
+    new = {
+        **doc,
+        **changes,
+        "version": int(doc["version"]) + 1,
+        "updated_by": user,
+        "updated_at": utc_now().isoformat(),
+    }
     merged = zone(new)
     if not zones.replace(db, zone_id=zone_id, version=int(doc["version"]), doc=new):
         raise ApiError(409, "conflict", "the zone changed meanwhile; read it again")
