@@ -15,7 +15,6 @@ from pymongo.errors import ConnectionFailure, PyMongoError
 from services.backend.lifecycle.engine import Lifecycle, Outcome
 from services.backend.lifecycle.snapshots import Snapshotter
 from services.backend.metrics import Metrics
-from services.backend.motion import MotionTracker
 from services.backend.store import alerts, assets, commands, deadletters, events, objects, obstacles, snapshots, tracks
 from services.backend.store.database import Db
 from services.backend.store.downsample import Downsampler
@@ -72,7 +71,6 @@ class Ingest:
         self.trajectory_interval_s = trajectory_interval_s
         self.telemetry_sampler = Downsampler()
         self.track_sampler = Downsampler()
-        self.motion = MotionTracker()
         self.observed = Downsampler(OBSERVED_IDS)
         self.listeners: list[Callable[[], None]] = []
         self._builders: dict[TopicKind, Callable[[Any, datetime], Writes]] = {
@@ -100,9 +98,8 @@ class Ingest:
             self.lifecycle.observe(message)
         writes = events.localized_writes(message, now)
         if message.source is FixSource.TRACK:
-            fix = (message.capture_time, message.position.lat, message.position.lon)
-            motion = self.motion.observe(message.object_id, fix, (message.speed_mps, message.heading_deg))
-            writes.extend(tracks.fix_writes(message, now, motion, self.track_sampler, self.trajectory_interval_s))
+            # speed and heading as localization gave them: where it gave none, its estimate was too uncertain
+            writes.extend(tracks.fix_writes(message, now, self.track_sampler, self.trajectory_interval_s))
         return writes
 
     def _dead_letter(self, message: Any, now: datetime) -> Writes:

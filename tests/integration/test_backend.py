@@ -262,17 +262,32 @@ def test_assets_telemetry_tracks_and_obstacles(env: Env) -> None:
                 camera=FRAME.camera,
                 capture_time=T0 + timedelta(seconds=2 * i),
                 position=GeoPosition(lat=37.9 + 0.0001 * i, lon=23.6, alt_m=5.0),
-                speed_mps=None,
+                speed_mps=None,  # localization gives none while its estimate is too uncertain
                 heading_deg=None,
             )
         )
     detail = wait_until(lambda: len((t := env.get(f"/api/v1/tracks/{track_id}").json).get("trajectory", [])) == 4 and t)
     assert detail["state"] == "tracking" and detail["tracker"] == "CSRT"
-    assert detail["speed_mps"] == pytest.approx(11.1195 / 2, rel=1e-3) and detail["heading_deg"] == pytest.approx(0.0)
+    # the back end does not make up a two-point estimate where localization declined to give one
+    assert detail["speed_mps"] is None and detail["heading_deg"] is None
+    env.publish(
+        localized(
+            4,
+            source=FixSource.TRACK,
+            object_id=track_id,
+            camera=FRAME.camera,
+            capture_time=T0 + timedelta(seconds=8),
+            position=GeoPosition(lat=37.9004, lon=23.6, alt_m=5.0),
+            speed_mps=5.5,
+            heading_deg=2.0,
+        )
+    )
+    detail = wait_until(lambda: (t := env.get(f"/api/v1/tracks/{track_id}").json).get("speed_mps") is not None and t)
+    assert detail["speed_mps"] == 5.5 and detail["heading_deg"] == 2.0
     assert datetime.fromisoformat(detail["first_seen"]) == T0
     assert datetime.fromisoformat(detail["last_seen"]) == FRAME.capture_time
     line = env.get(f"/api/v1/tracks/{track_id}?format=geojson").json
-    assert line["geometry"]["type"] == "LineString" and len(line["geometry"]["coordinates"]) == 4
+    assert line["geometry"]["type"] == "LineString" and len(line["geometry"]["coordinates"]) == 5
     listed = env.get("/api/v1/tracks?state=tracking").json["items"]
     assert track_id in [t["track_id"] for t in listed]
 

@@ -70,13 +70,13 @@ def update_writes(message: TrackUpdate, now: datetime) -> Writes:
 def fix_writes(
     message: LocalizedObject,
     now: datetime,
-    motion: tuple[float | None, float | None],
     sampler: Downsampler,
     interval_s: float,
 ) -> Writes:
-    """A localized fix of a track moves the track (position, speed, heading) and extends its trajectory."""
+    """A localized fix of a track moves the track (position, speed and heading as localization gave them)
+    and extends its trajectory."""
     track_id = message.object_id
-    speed, heading = motion
+    speed, heading = message.speed_mps, message.heading_deg
     fix = {
         "position": message.position.model_dump(),
         "uncertainty": message.uncertainty.model_dump(),

@@ -1,12 +1,9 @@
-"""Pure store pieces: sort keys, filter building, downsampling, batch writes, motion."""
+"""Pure store pieces: sort keys, filter building, downsampling, batch writes."""
 
 from __future__ import annotations
 
 from datetime import UTC, datetime, timedelta
 
-import pytest
-
-from services.backend.motion import MotionTracker, speed_heading
 from services.backend.store.documents import message_doc, public, revive_times
 from services.backend.store.downsample import Downsampler
 from services.backend.store.keys import bucket, sort_key, time_prefix
@@ -74,21 +71,3 @@ def test_writes_number_streamed_documents_in_order() -> None:
     writes.extend(Writes(streamed=[("z", {})], inserts=[("w", {})]))
     writes.number(10)
     assert [d["seq"] for _, d in writes.streamed] == [10, 11, 12] and "seq" not in writes.inserts[0][1]
-
-
-def test_speed_and_heading_from_two_fixes() -> None:
-    speed, heading = speed_heading((T, 0.0, 0.0), (T + timedelta(seconds=10), 0.0, 0.001))
-    assert speed == pytest.approx(11.1195, rel=1e-3) and heading == pytest.approx(90.0)
-    _, south = speed_heading((T, 0.001, 0.0), (T + timedelta(seconds=1), 0.0, 0.0))
-    assert south == pytest.approx(180.0)
-    assert speed_heading((T, 0, 0), (T, 1, 1)) == (None, None)
-    assert speed_heading((T, 0, 0), (T + timedelta(minutes=5), 1, 1)) == (None, None)
-    _, across = speed_heading((T, 0.0, 179.9999), (T + timedelta(seconds=1), 0.0, -179.9999))
-    assert across == pytest.approx(90.0)
-
-
-def test_motion_tracker_prefers_given_values() -> None:
-    tracker = MotionTracker()
-    assert tracker.observe("t", (T, 0.0, 0.0), (None, None)) == (None, None)
-    speed, heading = tracker.observe("t", (T + timedelta(seconds=1), 0.00001, 0.0), (None, 45.0))
-    assert speed == pytest.approx(1.11, rel=1e-2) and heading == 45.0
