@@ -27,7 +27,7 @@ from services.sim.harbour.labels import FIRST_OBSTACLE_ID, WATER
 from services.sim.harbour.labels import LAND as LAND_LABEL
 from services.usv_fusion.features import CLUTTER, LAND, OBSTACLE, PARTNER
 from services.usv_fusion.frames import FloatArray, transform
-from services.usv_fusion.pipeline import Detection, FusionResult
+from services.usv_fusion.pipeline import FusedObstacle, FusionResult
 from services.usv_fusion.targets import ViewTargets
 
 logger = logging.getLogger(__name__)
@@ -86,7 +86,7 @@ def detectable(obj: ObjectTruth, min_points: int = MIN_POINTS) -> bool:
 
 
 def score_detections(
-    detections: list[Detection], sim: SimPair, *, min_points: int = MIN_POINTS, margin_m: float = MARGIN_M
+    detections: list[FusedObstacle], sim: SimPair, *, min_points: int = MIN_POINTS, margin_m: float = MARGIN_M
 ) -> DetectionCounts:
     """Match detections (common frame = the harbour's ENU frame) to the pair's obstacles."""
     obstacles = sim.obstacles

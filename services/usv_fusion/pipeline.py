@@ -30,7 +30,7 @@ logger = logging.getLogger(__name__)
 
 
 @dataclass(frozen=True)
-class Detection:
+class FusedObstacle:
     """One obstacle found in the fused cloud (local frame)."""
 
     box: Box
@@ -46,7 +46,7 @@ class FusionResult:
 
     frame: LocalFrame
     usvs: tuple[str, ...]
-    detections: list[Detection]
+    detections: list[FusedObstacle]
     targets: tuple[ViewTargets, ...]
     view_transforms: tuple[FloatArray, ...]
     """Per used view: local-frame placement -> common frame (4x4)."""
@@ -129,7 +129,7 @@ class FusionPipeline:
 
     def _detect(
         self, targets: list[ViewTargets], transforms: Sequence[FloatArray], fleet: NDArray[np.float64]
-    ) -> list[Detection]:
+    ) -> list[FusedObstacle]:
         """Fused clusters -> obstacles; ``fleet`` (2, 2) are both USVs' positions in the common frame."""
         config = self.config
         xyz_parts, view_parts, float_parts, sensor_parts, label_parts = [], [], [], [], []
@@ -169,7 +169,7 @@ class FusionPipeline:
         det = config.detection
         order = np.argsort(labels, kind="stable")
         bounds = np.searchsorted(labels[order], np.arange(n + 1))
-        out: list[Detection] = []
+        out: list[FusedObstacle] = []
         for k in range(n):
             if sizes[k] < det.min_points or confidence[k] < det.min_obstacle_prob:
                 continue
@@ -180,7 +180,7 @@ class FusionPipeline:
             seen = tuple(u for u, c in by_usv.items() if c >= det.seen_by_min_points) or (
                 max(by_usv, key=by_usv.__getitem__),
             )
-            out.append(Detection(box, seen, float(confidence[k]), int(sizes[k]), by_usv))
+            out.append(FusedObstacle(box, seen, float(confidence[k]), int(sizes[k]), by_usv))
         return out
 
 

@@ -12,11 +12,11 @@ from evaluation.usv_fusion.report import write_report
 from evaluation.usv_fusion.scoring import detectable, score_detections
 from evaluation.usv_fusion.simdata import SimPair
 from services.usv_fusion.boxes import Box
-from services.usv_fusion.pipeline import Detection
+from services.usv_fusion.pipeline import FusedObstacle
 
 
-def _det(x: float, y: float) -> Detection:
-    return Detection(Box(np.array([x, y, 1.0]), 2.0, 1.0, 1.0, None), ("usv_a",), 0.9, 10, {"usv_a": 10})
+def _det(x: float, y: float) -> FusedObstacle:
+    return FusedObstacle(Box(np.array([x, y, 1.0]), 2.0, 1.0, 1.0, None), ("usv_a",), 0.9, 10, {"usv_a": 10})
 
 
 def test_rates_follow_their_definitions(calm_pair: SimPair) -> None:

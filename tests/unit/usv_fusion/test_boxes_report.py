@@ -9,7 +9,7 @@ import numpy as np
 
 from services.usv_fusion.boxes import fit_box
 from services.usv_fusion.frames import LocalFrame
-from services.usv_fusion.pipeline import Detection, FusionResult
+from services.usv_fusion.pipeline import FusedObstacle, FusionResult
 from services.usv_fusion.registration import IDENTITY
 from services.usv_fusion.report import report_id, to_report
 
@@ -43,7 +43,7 @@ def test_round_objects_have_no_heading() -> None:
 def test_report_has_wgs84_positions_and_stable_ids() -> None:
     frame = LocalFrame(43.2951, 5.369, 0.0)
     box = fit_box(_rectangle(45.0), water_m=0.2)
-    det = Detection(box, ("usv_a", "usv_b"), 0.9, 400, {"usv_a": 300, "usv_b": 100})
+    det = FusedObstacle(box, ("usv_a", "usv_b"), 0.9, 400, {"usv_a": 300, "usv_b": 100})
     result = FusionResult(frame, ("usv_a", "usv_b"), [det], (), (np.eye(4), np.eye(4)), IDENTITY)
     when = datetime(2024, 1, 1, tzinfo=UTC)
     report = to_report(result, "harbour", when, 12.5)
