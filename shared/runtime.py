@@ -1,4 +1,6 @@
-"""What every service's entry point does the same way: log format, settings errors, stopping on SIGINT/SIGTERM."""
+"""What every service's entry point does the same way: log format, settings errors, stopping on SIGINT/SIGTERM.
+
+``run_service`` puts them together for a service on the bus."""
 
 from __future__ import annotations
 
@@ -11,6 +13,8 @@ from types import FrameType
 from typing import TypeVar
 
 from pydantic import ValidationError
+
+from shared.bus import BusSettings
 
 T = TypeVar("T")
 
@@ -42,3 +46,19 @@ def settings_or_exit(name: str, load: Callable[[], T]) -> T:
     except ValidationError as exc:
         print(f"{name} config error: {exc}", file=sys.stderr)
         raise SystemExit(1) from None
+
+
+S = TypeVar("S")
+
+
+def run_service(
+    name: str, load_settings: Callable[[], S], serve: Callable[[S, BusSettings, threading.Event], int]
+) -> int:
+    """The entry point of a bus service, the same for every one: the log format; its settings and the bus's
+    (a bad one printed, exit 1); a stop event set by SIGINT or SIGTERM; then ``serve(settings, bus_settings,
+    stop)``, whose return is the exit status."""
+    configure_logging()
+    settings = settings_or_exit(name, load_settings)
+    bus_settings = settings_or_exit(name, BusSettings)
+    stop = stop_on_signals(logging.getLogger(f"services.{name}"))
+    return serve(settings, bus_settings, stop)

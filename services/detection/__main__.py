@@ -4,21 +4,18 @@ from __future__ import annotations
 
 import logging
 import sys
+import threading
 
 from services.detection.config import DetectionSettings
 from services.detection.service import SERVICE, DetectionService, subscribe
 from shared.bus import Bus, BusSettings
-from shared.runtime import configure_logging, settings_or_exit, stop_on_signals
+from shared.runtime import run_service
 
 logger = logging.getLogger("services.detection")
 
 
-def main() -> int:
-    """Connect, work until a signal, say offline; exit 1 on a configuration error."""
-    configure_logging()
-    settings = settings_or_exit("detection", DetectionSettings)
-    bus_settings = settings_or_exit("detection", BusSettings)
-    stop = stop_on_signals(logger)
+def serve(settings: DetectionSettings, bus_settings: BusSettings, stop: threading.Event) -> int:
+    """Connect, work until ``stop``, say offline."""
     with Bus(bus_settings, service=SERVICE, instance=settings.instance) as bus:
         service = DetectionService(settings, bus.publish)
         subscribe(service, bus)
@@ -26,6 +23,11 @@ def main() -> int:
         service.run(stop)
         logger.info("detection %s stopping: %s", settings.instance, service.stats())
     return 0
+
+
+def main() -> int:
+    """Run the worker; exit 1 on a configuration error."""
+    return run_service("detection", DetectionSettings, serve)
 
 
 if __name__ == "__main__":

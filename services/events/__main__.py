@@ -4,22 +4,19 @@ from __future__ import annotations
 
 import logging
 import sys
+import threading
 
 from services.events.config import EventsSettings
 from services.events.sender import CotSender
 from services.events.service import SERVICE, CotBridge, subscribe
 from shared.bus import Bus, BusSettings
-from shared.runtime import configure_logging, settings_or_exit, stop_on_signals
+from shared.runtime import run_service
 
 logger = logging.getLogger("services.events")
 
 
-def main() -> int:
-    """Connect, serve until a signal, say offline; exit 1 on a configuration error."""
-    configure_logging()
-    settings = settings_or_exit("events", EventsSettings)
-    bus_settings = settings_or_exit("events", BusSettings)
-    stop = stop_on_signals(logger)
+def serve(settings: EventsSettings, bus_settings: BusSettings, stop: threading.Event) -> int:
+    """Connect, send until ``stop``, say offline."""
     sender = CotSender(settings.tak_url, multicast_ttl=settings.multicast_ttl, retry_s=settings.tcp_retry_s)
     bridge = CotBridge(settings, sender).start()
     # A clean session: what was published while the bridge was away is past, and TAK wants the present.
@@ -36,6 +33,11 @@ def main() -> int:
     sender.close()
     logger.info("events %s: %d CoT messages sent, %d failed", settings.instance, bridge.sent, bridge.failed)
     return 0
+
+
+def main() -> int:
+    """Run the bridge; exit 1 on a configuration error."""
+    return run_service("events", EventsSettings, serve)
 
 
 if __name__ == "__main__":

@@ -4,22 +4,19 @@ from __future__ import annotations
 
 import logging
 import sys
+import threading
 
 from services.localization.config import LocalizationSettings
 from services.localization.service import SERVICE, LocalizationService, subscribe
 from services.localization.surfaces import NoGround
 from shared.bus import Bus, BusSettings
-from shared.runtime import configure_logging, settings_or_exit, stop_on_signals
+from shared.runtime import run_service
 
 logger = logging.getLogger("services.localization")
 
 
-def main() -> int:
-    """Connect, work until a signal, say offline; exit 1 on a configuration error."""
-    configure_logging()
-    settings = settings_or_exit("localization", LocalizationSettings)
-    bus_settings = settings_or_exit("localization", BusSettings)
-    stop = stop_on_signals(logger)
+def serve(settings: LocalizationSettings, bus_settings: BusSettings, stop: threading.Event) -> int:
+    """Load the ground surfaces, connect, work until ``stop``, say offline; 1 when a ground cannot be read."""
     bus = Bus(bus_settings, service=SERVICE, instance=settings.instance)
     service = LocalizationService(settings, bus.publish)
     try:
@@ -35,6 +32,11 @@ def main() -> int:
         stop.wait()
         logger.info("localization %s stopping: %s", settings.instance, service.stats())
     return 0
+
+
+def main() -> int:
+    """Run the worker; exit 1 on a configuration error."""
+    return run_service("localization", LocalizationSettings, serve)
 
 
 if __name__ == "__main__":

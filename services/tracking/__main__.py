@@ -4,21 +4,18 @@ from __future__ import annotations
 
 import logging
 import sys
+import threading
 
 from services.tracking.config import TrackingSettings
 from services.tracking.service import SERVICE, TrackingService, subscribe
 from shared.bus import Bus, BusSettings
-from shared.runtime import configure_logging, settings_or_exit, stop_on_signals
+from shared.runtime import run_service
 
 logger = logging.getLogger("services.tracking")
 
 
-def main() -> int:
-    """Connect, serve until a signal, say offline; exit 1 on a configuration error."""
-    configure_logging()
-    settings = settings_or_exit("tracking", TrackingSettings)
-    bus_settings = settings_or_exit("tracking", BusSettings)
-    stop = stop_on_signals(logger)
+def serve(settings: TrackingSettings, bus_settings: BusSettings, stop: threading.Event) -> int:
+    """Connect, serve until ``stop``, say offline."""
     service = TrackingService(settings)
     with Bus(bus_settings, service=SERVICE, instance=settings.instance) as bus:
         subscribe(service, bus)
@@ -26,6 +23,11 @@ def main() -> int:
         stop.wait()
     logger.info("tracking %s stopping: %d late detections left", settings.instance, service.late_detections)
     return 0
+
+
+def main() -> int:
+    """Run the service; exit 1 on a configuration error."""
+    return run_service("tracking", TrackingSettings, serve)
 
 
 if __name__ == "__main__":
