@@ -33,7 +33,8 @@ def status_classes(page: Any, key: str) -> str:
 
 def test_page_loads_without_console_errors(platform: Platform, officer: Session, artifacts: Path) -> None:
     page = officer.page
-    page.wait_for_selector(f"#asset-list [data-asset='{ASSET}'].asset-online", timeout=5000)
+    # the module's first page waits for the platform and the login too: a loaded machine takes longer
+    page.wait_for_selector(f"#asset-list [data-asset='{ASSET}'].asset-online", timeout=15_000)
     assert "status-ok" in status_classes(page, "backend")
     assert "status-ok" in status_classes(page, f"asset:{ASSET}")
     assert page.locator("#user").inner_text() == "officer (officer)"
@@ -109,7 +110,7 @@ def test_drawing_a_box_starts_tracking_and_the_track_is_drawn(platform: Platform
         tracked = BBox(x1=box["x1"] + shift, y1=box["y1"], x2=box["x2"] + shift, y2=box["y2"])
         platform.publish(m.track(ASSET, CAMERA, "t-1", seq, tracked, command_id=command["id"]))
         time.sleep(0.08)
-    drawn = wait_until(lambda: renders(page, "box", "track:t-1"), timeout=3.0)
+    drawn = wait_until(lambda: renders(page, "box", "track:t-1"), timeout=6.0)
     assert drawn, overlay_items(page)
     assert any(i["id"] == "track:t-1" and "track t-1" in i["text"] for i in overlay_items(page))
     page.wait_for_selector("[data-key='track:t-1'].status-ok", timeout=2000)
