@@ -1,24 +1,30 @@
-"""``inus telemetry FILE``: print a telemetry file (tlog, KLV, MPEG-TS, DJI SRT, JSON lines) as JSON lines.
+"""``inus telemetry FILE``: print any telemetry file (tlog, DataFlash, ULog, KLV, MPEG-TS, DJI SRT, JSON lines).
 
-One normalized ``Telemetry`` sample per line on standard output. What was wrong with the file goes to
-standard error, each finding with its place (byte offset or line). Exit status: 0 when every part was read,
-1 when some of it was damaged (the readable samples are still printed), 2 when nothing could be read.
+One normalized ``Telemetry`` sample per line on standard output. What was found on the way goes to standard
+error, each finding with its place (byte offset or line), then one summary line: damage (parts that could
+not be read) and notes (intact content that is incomplete: a position before the first attitude, a cue
+without a GPS fix). Exit status: 0 when samples were read and nothing was damaged (notes or not), 1 when
+some of the file was damaged (the readable samples are still printed), 2 when nothing could be read.
+A reader that closes the pipe early (``| head``) ends the output quietly.
 """
 
 from __future__ import annotations
 
 import argparse
 import logging
+import os
 import sys
+from collections.abc import Iterable
 from datetime import datetime, timedelta
 from pathlib import Path
 from typing import TextIO, get_args
 
 from shared.protocols import ProtocolError, TelemetryFormat, read_telemetry_file
+from shared.protocols.errors import Problem
 
 logger = logging.getLogger(__name__)
 
-EXIT_OK, EXIT_PROBLEMS, EXIT_UNREADABLE = 0, 1, 2
+EXIT_OK, EXIT_DAMAGED, EXIT_UNREADABLE = 0, 1, 2
 
 
 def _start_time(text: str) -> datetime:
@@ -39,8 +45,48 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+def summary(count: int, problems: list[Problem]) -> str:
+    """``N samples read; D damaged parts; W notes`` (the parts that are there)."""
+    damaged = sum(1 for p in problems if p.is_damage)
+    notes = len(problems) - damaged
+    parts = [f"{count} samples read"]
+    if damaged:
+        parts.append(f"{damaged} damaged part{'s' if damaged != 1 else ''} skipped")
+    if notes:
+        parts.append(f"{notes} note{'s' if notes != 1 else ''}")
+    return "; ".join(parts)
+
+
+def _label(problem: Problem) -> str:
+    return f"{'damage' if problem.is_damage else 'note'}: {problem}"
+
+
+def _write_samples(out: TextIO, lines: Iterable[bytes]) -> bool:
+    """Write the JSON lines; False when the reader went away (a closed pipe)."""
+    try:
+        for line in lines:
+            out.write(line.decode())
+            out.write("\n")
+        out.flush()
+    except BrokenPipeError:
+        _silence(out)
+        return False
+    return True
+
+
+def _silence(out: TextIO) -> None:
+    """Point the closed stream at /dev/null so that the interpreter's last flush does not fail."""
+    try:
+        fd = out.fileno()
+    except (OSError, ValueError):
+        return
+    devnull = os.open(os.devnull, os.O_WRONLY)
+    os.dup2(devnull, fd)
+    os.close(devnull)
+
+
 def run(argv: list[str] | None, out: TextIO, err: TextIO) -> int:
-    """Read the file, write samples to ``out`` and problems to ``err``; returns the exit status."""
+    """Read the file, write samples to ``out`` and findings to ``err``; returns the exit status."""
     args = build_parser().parse_args(argv)
     path: Path = args.file
     try:
@@ -57,17 +103,15 @@ def run(argv: list[str] | None, out: TextIO, err: TextIO) -> int:
     except OSError as exc:
         print(f"inus telemetry: cannot read {path}: {exc.strerror or exc}", file=err)
         return EXIT_UNREADABLE
-    for sample in samples:
-        out.write(sample.to_json().decode() + "\n")
+    _write_samples(out, (sample.to_json() for sample in samples))
     for problem in problems:
-        print(f"inus telemetry: {path}: {problem}", file=err)
+        print(f"inus telemetry: {path}: {_label(problem)}", file=err)
     if not samples:
         print(f"inus telemetry: {path}: no readable telemetry sample", file=err)
         return EXIT_UNREADABLE
     if problems:
-        print(f"inus telemetry: {path}: {len(samples)} samples read, {len(problems)} problems", file=err)
-        return EXIT_PROBLEMS
-    return EXIT_OK
+        print(f"inus telemetry: {path}: {summary(len(samples), problems)}", file=err)
+    return EXIT_DAMAGED if any(p.is_damage for p in problems) else EXIT_OK
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -46,6 +46,13 @@ class GeoPosition(Model):
     alt_ref: AltitudeReference = Field(default=AltitudeReference.ELLIPSOID, title="Altitude reference")
 
 
+class GeoPoint(Model):
+    """A WGS84 point on the ground whose height is not given (a footprint corner, for example)."""
+
+    lat: float = Field(ge=-90, le=90, title="Latitude (deg, WGS84)")
+    lon: float = Field(ge=-180, le=180, title="Longitude (deg, WGS84)")
+
+
 class UtmPosition(Model):
     """A UTM grid position."""
 

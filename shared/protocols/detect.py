@@ -6,14 +6,16 @@ import logging
 import re
 from typing import Literal
 
+from shared.protocols.dataflash import FMT_HEAD
 from shared.protocols.errors import ProtocolError
 from shared.protocols.klv import UL_PREFIX
 from shared.protocols.mavlink_framing import MAGIC_V1, MAGIC_V2, TLOG_STAMP_LEN, frame_length, plausible_tlog_record
 from shared.protocols.mpegts import SYNC, TS_PACKET
+from shared.protocols.ulog import MAGIC as ULOG_MAGIC
 
 logger = logging.getLogger(__name__)
 
-TelemetryFormat = Literal["tlog", "klv", "mpegts", "srt", "jsonl"]
+TelemetryFormat = Literal["tlog", "dataflash", "ulog", "klv", "mpegts", "srt", "jsonl"]
 SNIFF_BYTES = 4096
 """How many leading bytes ``detect_format`` wants (fewer work for small files)."""
 _SRT_TIMING = re.compile(r"\d+:\d+:\d+[,.]\d+\s*-->")
@@ -55,6 +57,10 @@ def detect_format(first_bytes: bytes) -> TelemetryFormat:
         raise ProtocolError("empty input; no telemetry format to detect", offset=0)
     if head.startswith(UL_PREFIX):
         return "klv"
+    if head.startswith(ULOG_MAGIC):
+        return "ulog"
+    if head.startswith(FMT_HEAD):
+        return "dataflash"
     if _is_mpegts(head):
         return "mpegts"
     if _is_tlog(head):
@@ -70,6 +76,6 @@ def detect_format(first_bytes: bytes) -> TelemetryFormat:
         raise ProtocolError("raw MAVLink without tlog time stamps; record it as a .tlog", offset=0)
     raise ProtocolError(
         f"unrecognised telemetry format (starts with {head[:8].hex(' ')}); "
-        "expected tlog, KLV, MPEG-TS, DJI SRT or JSON lines",
+        "expected tlog, DataFlash .BIN, ULog, KLV, MPEG-TS, DJI SRT or JSON lines",
         offset=0,
     )

@@ -1,11 +1,19 @@
 """DJI .SRT subtitle telemetry: cues to records, across the formats of DJI models and firmware.
 
-Handled variants (field names as DJI writes them, typos included):
-- legacy (Phantom 3/4, Mavic Pro): ``HOME(lon,lat) 2017.08.05 14:11:51`` / ``GPS(lon,lat,alt) BAROMETER:h``;
-- bracketed (Mavic 2, Mini 2, Air 2S, Mavic 3, enterprise): ``[latitude: x] [longitude: y]``
-  (or ``[longtitude : y]``), ``[rel_alt: a abs_alt: b]`` or ``[altitude: b]``, optionally
+Handled layouts (field names as DJI writes them, typos included); the axis order of ``GPS(...)`` is a
+property of the layout, read from the cue's own text, never guessed from the values:
+
+- ``legacy`` (Phantom 3/4, Mavic Pro): ``HOME(lon,lat) 2017.08.05 14:11:51`` / ``GPS(lon,lat,n) BAROMETER:h``;
+- ``matrice`` (Matrice 200/300 series): a clock line, then ``GPS(lat,lon,altM) BAROMETER:hM``: the metre
+  unit written after the third value (and the barometer) marks this layout, whose order is latitude first;
+- ``bracket`` (Mavic 2, Mini 2, Air 2S, Mavic 3, enterprise): ``[latitude: x] [longitude: y]`` (or
+  ``[longtitude : y]``), ``[rel_alt: a abs_alt: b]`` or ``[altitude: b]``, optionally
   ``[gb_yaw: y gb_pitch: p gb_roll: r]`` and ``[dzoom_ratio: n]``, after a ``FrameCnt`` line and a clock line;
-- comma list (Mavic Mini): ``F/2.8, SS 320, ISO 100, EV 0, DZOOM 1.000, GPS (lon, lat, n), D 10m, H 30m, ...``.
+  some Mavic 2 firmware writes no ``-->`` timing line at all (a cue number, a clock line, the brackets);
+- ``comma`` (Mavic Mini, Phantom 4 Pro / RTK): ``F/5.6, SS 400, ISO 100, EV 0, GPS (lon, lat, n),
+  HOME (lon, lat, alt), D 698.70m, H 85.80m, H.S 2.88m/s, V.S 0.00m/s, F.PRY (p°, r°, y°), G.PRY (p°, r°, y°)``:
+  aircraft (``F.PRY``) and gimbal (``G.PRY``) attitude written pitch, roll, yaw.
+
 Parsing never raises: unreadable parts become problems with line numbers.
 """
 
@@ -15,6 +23,7 @@ import logging
 import re
 from dataclasses import dataclass, field
 from datetime import datetime
+from enum import StrEnum
 
 from shared.protocols.errors import Problem
 
@@ -23,23 +32,44 @@ logger = logging.getLogger(__name__)
 _TIMING = re.compile(r"^(\d+):(\d+):(\d+)[,.](\d+)\s*-->\s*(\d+):(\d+):(\d+)[,.](\d+)\s*$")
 _INDEX = re.compile(r"^\d+$")
 _TAG = re.compile(r"<[^>]*>")
-_BRACKET = re.compile(r"\[([^\[\]]*)\]")
+_PARTS = re.compile(r"\[([^\[\]]*)\]|([^\[]+|\[)")
+"""A bracket's content, or the text between brackets (an unmatched ``[`` on its own)."""
 _PAIR = re.compile(r"([A-Za-z_]+)\s*:\s*([^\s,\]]+)")
 _NUM = r"([-+]?\d+(?:\.\d+)?)"
-_GPS = re.compile(rf"\bGPS\s*\(\s*{_NUM}\s*,\s*{_NUM}\s*(?:,\s*{_NUM}\s*)?\)")
-_HOME = re.compile(rf"\bHOME\s*\(\s*{_NUM}\s*,\s*{_NUM}\s*\)")
+_DEG = r"\s*°?\s*"
+_GPS = re.compile(rf"\bGPS\s*\(\s*{_NUM}\s*,\s*{_NUM}\s*(?:,\s*{_NUM}\s*([mM])?\s*)?\)")
+_HOME = re.compile(rf"\bHOME\s*\(\s*{_NUM}\s*,\s*{_NUM}\s*(?:,\s*{_NUM}\s*[mM]?\s*)?\)")
+_PRY = re.compile(rf"\b([FG])\.PRY\s*\(\s*{_NUM}{_DEG},\s*{_NUM}{_DEG},\s*{_NUM}{_DEG}\)")
 _CLOCK = re.compile(
     r"\b(\d{4})[-./](\d{1,2})[-./](\d{1,2})[ T]+(\d{1,2}):(\d{2}):(\d{2})(?:[.,:](\d{1,3}))?(?:[.,](\d{1,3}))?"
 )
-_LABELLED = {
-    "barometer": re.compile(rf"\bBAROMETER\s*:\s*{_NUM}"),
-    "h": re.compile(rf"(?:^|,)\s*H\s+{_NUM}\s*m\b"),
-    "d": re.compile(rf"(?:^|,)\s*D\s+{_NUM}\s*m\b"),
-    "hs": re.compile(rf"(?:^|,)\s*HS\s+{_NUM}\s*m/s"),
-    "vs": re.compile(rf"(?:^|,)\s*VS\s+{_NUM}\s*m/s"),
-    "dzoom": re.compile(rf"\bDZOOM\s+{_NUM}"),
+_LABELLED = {  # key: (a substring the label cannot be without, checked first because it is cheap; the label)
+    "barometer": ("BAROMETER", re.compile(rf"\bBAROMETER\s*:\s*{_NUM}")),
+    "h": ("H ", re.compile(rf"(?:^|,)\s*H\s+{_NUM}\s*m\b")),
+    "d": ("D ", re.compile(rf"(?:^|,)\s*D\s+{_NUM}\s*m\b")),
+    "hs": ("S ", re.compile(rf"(?:^|,)\s*H\.?S\s+{_NUM}\s*m/s")),
+    "vs": ("S ", re.compile(rf"(?:^|,)\s*V\.?S\s+{_NUM}\s*m/s")),
+    "dzoom": ("DZOOM", re.compile(rf"\bDZOOM\s+{_NUM}")),
 }
 _KEY_ALIASES = {"longtitude": "longitude", "lat": "latitude", "lon": "longitude", "altitude": "abs_alt"}
+MAX_CACHED_KEYS = 512
+_KEYS: dict[str, str] = {}
+"""Bracket keys as written -> the normalized name (lower case, aliases), filled as keys are met."""
+MAX_CUE_SECOND = 60
+"""DJI writes ``00:00:59,000 --> 00:00:60,000``: a seconds field of 60 is carried into the minute."""
+
+
+class SrtLayout(StrEnum):
+    """The cue layouts DJI writes; each fixes the axis order of its positions."""
+
+    LEGACY = "legacy"
+    MATRICE = "matrice"
+    BRACKET = "bracket"
+    COMMA = "comma"
+
+
+LAT_FIRST = frozenset({SrtLayout.MATRICE})
+"""Layouts whose ``GPS(...)`` is (latitude, longitude, ...); the others write longitude first."""
 
 
 @dataclass(slots=True)
@@ -52,6 +82,7 @@ class SrtRecord:
     end_s: float | None = None
     clock: datetime | None = None
     """The drone's clock time as written (no time zone)."""
+    layout: SrtLayout | None = None
     lat: float | None = None
     lon: float | None = None
     rel_alt_m: float | None = None
@@ -59,18 +90,28 @@ class SrtRecord:
     abs_alt_m: float | None = None
     """``abs_alt`` or ``altitude``: DJI's "absolute" altitude (sea level on most models)."""
     gps_alt_m: float | None = None
-    """Third value of ``GPS(...)``; its meaning varies by firmware."""
+    """Third value of ``GPS(...)``; its meaning varies by firmware (altitude, or satellites on comma lists)."""
     home_lat: float | None = None
     home_lon: float | None = None
+    home_alt_m: float | None = None
+    """Third value of ``HOME(...)`` where written; its reference is not documented."""
+    distance_m: float | None = None
+    """``D``: horizontal distance from the take-off point."""
+    h_speed_m_s: float | None = None
+    """``H.S`` / ``HS``: horizontal speed over ground."""
+    v_speed_m_s: float | None = None
+    """``V.S`` / ``VS``: vertical speed, positive climbing (as the pilot's app shows it)."""
     gimbal_ypr: tuple[float, float, float] | None = None
+    """Gimbal yaw (from north), pitch (from the horizon), roll: ``gb_*`` or ``G.PRY``."""
     drone_ypr: tuple[float, float, float] | None = None
+    """Aircraft yaw (from north), pitch, roll: ``drone_*`` or ``F.PRY``."""
     zoom: float | None = None
     values: dict[str, str] = field(default_factory=dict)
     """Every ``key: value`` pair read from brackets, raw (camera settings and the rest)."""
 
 
 def _seconds(h: str, m: str, s: str, frac: str) -> float | None:
-    if int(m) >= 60 or int(s) >= 60:
+    if int(m) >= 60 or int(s) > MAX_CUE_SECOND:
         return None
     return int(h) * 3600 + int(m) * 60 + int(s) + int(frac) / 10 ** len(frac)
 
@@ -85,6 +126,59 @@ def _decode(data: bytes, problems: list[Problem]) -> str:
     return text
 
 
+class _Cues:
+    """Cue boundaries as the lines go by: a timing line, or a cue number at a block start without one."""
+
+    def __init__(self, problems: list[Problem]) -> None:
+        self.problems = problems
+        self.cues: list[tuple[SrtRecord, list[str]]] = []
+        self.pending: tuple[int, int, bool] | None = None
+        """(cue number, its line, whether it opened a block) of a number line not yet placed."""
+
+    def timing(self, line: str, number: int) -> None:
+        pending = self.pending
+        record = SrtRecord(line=pending[1] if pending else number, index=pending[0] if pending else None)
+        self.pending = None
+        self.cues.append((record, []))
+        match = _TIMING.match(line)
+        if match is None:
+            self.problems.append(Problem(f"bad cue timing {line!r}", line=number, fmt="srt"))
+            return
+        g = match.groups()
+        record.start_s, record.end_s = _seconds(*g[:4]), _seconds(*g[4:])
+        if record.start_s is None or record.end_s is None or record.end_s < record.start_s:
+            self.problems.append(Problem(f"bad cue timing {line!r}", line=number, fmt="srt"))
+            record.start_s = record.end_s = None
+
+    def text(self, line: str, number: int) -> None:
+        pending = self.pending
+        if pending is not None:
+            self.pending = None
+            if pending[2]:  # a number opening a block, then text: a cue without a timing line
+                self.cues.append((SrtRecord(line=pending[1], index=pending[0]), []))
+            else:
+                self._add(str(pending[0]), pending[1])
+        self._add(line, number)
+
+    def number(self, value: int, number: int, block_start: bool) -> None:
+        if self.pending is not None:
+            self.text(str(value), number)
+            return
+        self.pending = (value, number, block_start)
+
+    def finish(self) -> None:
+        if self.pending is not None:
+            self.problems.append(
+                Problem("cue number without a timing line (cut short?)", line=self.pending[1], fmt="srt")
+            )
+
+    def _add(self, line: str, number: int) -> None:
+        if self.cues:
+            self.cues[-1][1].append(line)
+        else:
+            self.problems.append(Problem("text before the first cue; ignored", line=number, fmt="srt"))
+
+
 def parse_srt(data: bytes | str) -> tuple[list[SrtRecord], list[Problem]]:
     """Every cue of a DJI SRT file as a record, and the problems met (with line numbers)."""
     problems: list[Problem] = []
@@ -93,52 +187,29 @@ def parse_srt(data: bytes | str) -> tuple[list[SrtRecord], list[Problem]]:
     if lines and not text.endswith(("\n", "\r")) and lines[-1].strip():
         problems.append(Problem("file ends in the middle of a line; that line is ignored", line=len(lines), fmt="srt"))
         lines = lines[:-1]
-    cues: list[tuple[SrtRecord, list[str]]] = []
-    pending_index: tuple[int, int] | None = None
+    cues = _Cues(problems)
+    block_start = True
     for number, raw in enumerate(lines, 1):
         line = raw.strip()
-        if "-->" in line:
-            cues.append((_start_cue(line, number, pending_index, problems), []))
-            pending_index = None
+        if not line:
+            block_start = True
             continue
-        if pending_index is not None:
-            _text_line(cues, str(pending_index[0]), pending_index[1], problems)
-            pending_index = None
-        if _INDEX.match(line):
-            pending_index = (int(line), number)
-        elif line:
-            _text_line(cues, line, number, problems)
-    if pending_index is not None:
-        problems.append(Problem("cue number without a timing line (cut short?)", line=pending_index[1], fmt="srt"))
+        if "-->" in line:
+            cues.timing(line, number)
+        elif line.isdigit() and _INDEX.match(line):
+            cues.number(int(line), number, block_start)
+        else:
+            cues.text(line, number)
+        block_start = False
+    cues.finish()
     records = []
-    for record, text_lines in cues:
+    for record, text_lines in cues.cues:
         if not text_lines:
             problems.append(Problem("cue without telemetry text (cut short?)", line=record.line, fmt="srt"))
             continue
         _fill(record, " ".join(text_lines), problems)
         records.append(record)
     return records, problems
-
-
-def _start_cue(line: str, number: int, pending: tuple[int, int] | None, problems: list[Problem]) -> SrtRecord:
-    record = SrtRecord(line=pending[1] if pending else number, index=pending[0] if pending else None)
-    match = _TIMING.match(line)
-    if match is None:
-        problems.append(Problem(f"bad cue timing {line!r}", line=number, fmt="srt"))
-        return record
-    g = match.groups()
-    record.start_s, record.end_s = _seconds(*g[:4]), _seconds(*g[4:])
-    if record.start_s is None or record.end_s is None or record.end_s < record.start_s:
-        problems.append(Problem(f"bad cue timing {line!r}", line=number, fmt="srt"))
-        record.start_s = record.end_s = None
-    return record
-
-
-def _text_line(cues: list[tuple[SrtRecord, list[str]]], line: str, number: int, problems: list[Problem]) -> None:
-    if cues:
-        cues[-1][1].append(line)
-    else:
-        problems.append(Problem("text before the first cue; ignored", line=number, fmt="srt"))
 
 
 def _number(record: SrtRecord, key: str, value: str, problems: list[Problem]) -> float | None:
@@ -149,33 +220,70 @@ def _number(record: SrtRecord, key: str, value: str, problems: list[Problem]) ->
         return None
 
 
+def _layout(outside: str, has_brackets: bool, gps: re.Match[str] | None) -> SrtLayout | None:
+    if has_brackets:
+        return SrtLayout.BRACKET
+    if gps is None:
+        return None
+    if outside[: gps.start()].rstrip().endswith(","):  # GPS is one item of a comma-separated list
+        return SrtLayout.COMMA
+    if gps.group(4) is not None:  # the metre unit after the third value
+        return SrtLayout.MATRICE
+    return SrtLayout.LEGACY
+
+
 def _fill(record: SrtRecord, text: str, problems: list[Problem]) -> None:
-    text = _TAG.sub(" ", text)
+    if "<" in text:
+        text = _TAG.sub(" ", text)
     pairs: dict[str, str] = {}
-    for group in _BRACKET.findall(text):
-        for key, value in _PAIR.findall(group):
-            pairs[_KEY_ALIASES.get(key.lower(), key.lower())] = value
+    if "[" in text:
+        parts = _PARTS.findall(text)
+        outside = " ".join(part for _, part in parts)
+        for key, value in _PAIR.findall(" ".join(inside for inside, _ in parts)):
+            name = _KEYS.get(key)
+            if name is None:
+                name = _KEY_ALIASES.get(key.lower(), key.lower())
+                if len(_KEYS) < MAX_CACHED_KEYS:
+                    _KEYS[key] = name
+            pairs[name] = value
+    else:
+        outside = text
     record.values = pairs
-    outside = _BRACKET.sub(" ", text)
 
     def num(key: str) -> float | None:
         return _number(record, key, pairs[key], problems) if key in pairs else None
 
     record.lat, record.lon = num("latitude"), num("longitude")
     record.rel_alt_m, record.abs_alt_m = num("rel_alt"), num("abs_alt")
-    gps = _GPS.search(outside)
+    gps = _GPS.search(outside) if "GPS" in outside else None
+    record.layout = _layout(outside, "latitude" in pairs or "longitude" in pairs, gps)
     if gps is not None:
         if record.lat is None and record.lon is None:
-            record.lon, record.lat = float(gps.group(1)), float(gps.group(2))
+            first, second = float(gps.group(1)), float(gps.group(2))
+            record.lat, record.lon = (first, second) if record.layout in LAT_FIRST else (second, first)
         record.gps_alt_m = float(gps.group(3)) if gps.group(3) else None
-    home = _HOME.search(outside)
+    home = _HOME.search(outside) if "HOME" in outside else None
     if home is not None:
         record.home_lon, record.home_lat = float(home.group(1)), float(home.group(2))
-    labelled = {key: float(m.group(1)) for key, rx in _LABELLED.items() if (m := rx.search(outside))}
+        record.home_alt_m = float(home.group(3)) if home.group(3) else None
+    labelled = {
+        key: float(m.group(1))
+        for key, (trigger, rx) in _LABELLED.items()
+        if trigger in outside and (m := rx.search(outside))
+    }
     if record.rel_alt_m is None:
         record.rel_alt_m = labelled.get("h", labelled.get("barometer"))
+    record.distance_m = labelled.get("d")
+    record.h_speed_m_s, record.v_speed_m_s = labelled.get("hs"), labelled.get("vs")
     record.gimbal_ypr = _triple(num("gb_yaw"), num("gb_pitch"), num("gb_roll"))
     record.drone_ypr = _triple(num("drone_yaw"), num("drone_pitch"), num("drone_roll"))
+    if "PRY" in outside:
+        for which, pitch, roll, yaw in _PRY.findall(outside):
+            ypr = (float(yaw), float(pitch), float(roll))
+            if which == "F":
+                record.drone_ypr = ypr
+            else:
+                record.gimbal_ypr = ypr
     record.zoom = _zoom(num("dzoom_ratio"), num("dzoom"), labelled.get("dzoom"))
     record.clock = _clock(text, record, problems)
 

@@ -23,6 +23,12 @@ class SrtVariant(StrEnum):
     """Enterprise models: rel/abs altitude plus ``[gb_yaw ...]`` gimbal angles and digital zoom."""
     MINI = "mini"
     """Mavic Mini: one comma-separated line, no clock."""
+    P4RTK = "p4rtk"
+    """Phantom 4 Pro / RTK: one comma-separated line with speeds, aircraft and gimbal attitude, no clock."""
+    MATRICE = "matrice"
+    """Matrice 200/300: a clock line, then ``GPS(lat,lon,altM) BAROMETER:hM`` (latitude first)."""
+    BRACKET_UNTIMED = "bracket_untimed"
+    """Mavic 2 firmware without ``-->`` timing lines: a cue number, a clock line, the brackets."""
 
 
 def _timing(seconds: float) -> str:
@@ -37,8 +43,33 @@ def _f(value: float | None, digits: int) -> str:
     return f"{0.0 if value is None else value:.{digits}f}"
 
 
+def _pry(ypr: tuple[float, float, float] | None) -> str:
+    yaw, pitch, roll = ypr or (0.0, 0.0, 0.0)
+    return f"({pitch:.1f}\u00b0, {roll:.1f}\u00b0, {yaw:.1f}\u00b0)"
+
+
 def _body(record: SrtRecord, variant: SrtVariant, frame: int) -> list[str]:
     clock = record.clock
+    if variant is SrtVariant.P4RTK:
+        return [
+            f"F/5.6, SS 400, ISO 100, EV 0, GPS ({_f(record.lon, 6)}, {_f(record.lat, 6)}, 15), "
+            f"HOME ({_f(record.home_lon, 6)}, {_f(record.home_lat, 6)}, {_f(record.home_alt_m, 2)}m), "
+            f"D {_f(record.distance_m, 2)}m, H {_f(record.rel_alt_m, 2)}m, "
+            f"H.S {_f(record.h_speed_m_s, 2)}m/s, V.S {_f(record.v_speed_m_s, 2)}m/s, "
+            f"F.PRY {_pry(record.drone_ypr)}, G.PRY {_pry(record.gimbal_ypr)}"
+        ]
+    if variant is SrtVariant.MATRICE:
+        clock_line = [] if clock is None else [clock.strftime("%Y.%m.%d %H:%M:%S")]
+        return [*clock_line, f"GPS({_f(record.lat, 4)},{_f(record.lon, 4)},0.0M) BAROMETER:{_f(record.rel_alt_m, 1)}M"]
+    if variant is SrtVariant.BRACKET_UNTIMED:
+        clock_line = (
+            [] if clock is None else [clock.strftime("%Y.%m.%d %H:%M:%S") + f",{clock.microsecond // 1000:03d}"]
+        )
+        return [
+            *clock_line,
+            f"[latitude : {_f(record.lat, 4)}] [longtitude : {_f(record.lon, 4)}] [iso : 100] [shutter : 1/60.0] "
+            f"[altitude: {_f(record.abs_alt_m, 1)}]",
+        ]
     if variant is SrtVariant.LEGACY:
         stamp = "" if clock is None else clock.strftime(" %Y.%m.%d %H:%M:%S")
         return [
@@ -82,11 +113,12 @@ def _body(record: SrtRecord, variant: SrtVariant, frame: int) -> list[str]:
 
 
 def write_srt(records: list[SrtRecord], variant: SrtVariant) -> str:
-    """SRT text of the records (cue times from ``start_s``/``end_s``, else 1/30 s apart)."""
+    """SRT text of the records (cue times from ``start_s``/``end_s``, else 1/30 s apart; none when untimed)."""
     blocks = []
     for n, record in enumerate(records, 1):
         start = record.start_s if record.start_s is not None else (n - 1) / 30
         end = record.end_s if record.end_s is not None else start + 1 / 30
-        lines = [str(n), f"{_timing(start)} --> {_timing(end)}", *_body(record, variant, n)]
+        timing = [] if variant is SrtVariant.BRACKET_UNTIMED else [f"{_timing(start)} --> {_timing(end)}"]
+        lines = [str(n), *timing, *_body(record, variant, n)]
         blocks.append("\n".join(lines) + "\n")
     return "\n".join(blocks) + "\n"

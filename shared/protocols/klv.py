@@ -3,8 +3,6 @@
 from __future__ import annotations
 
 import logging
-from collections.abc import Iterator
-from dataclasses import dataclass
 
 from shared.protocols.errors import ProtocolError, Truncated
 
@@ -78,29 +76,6 @@ def bcc16(data: bytes) -> int:
     total = sum(data[0::2]) << 8
     total += sum(data[1::2])
     return total & 0xFFFF
-
-
-@dataclass(frozen=True, slots=True)
-class Item:
-    """One tag-length-value item of a local set; ``offset`` is where its tag starts."""
-
-    tag: int
-    value: bytes
-    offset: int
-
-
-def iter_items(data: bytes, start: int, end: int) -> Iterator[Item]:
-    """Every item of a local set value spanning ``data[start:end]``; raises ProtocolError if cut short."""
-    pos = start
-    while pos < end:
-        tag, after_tag = read_ber_oid(data, pos, end)
-        length, value_at = read_ber_length(data, after_tag, end=end)
-        if value_at + length > end:
-            raise ProtocolError(
-                f"item tag {tag} claims {length} bytes, only {end - value_at} left", offset=pos, fmt="klv"
-            )
-        yield Item(tag, bytes(data[value_at : value_at + length]), pos)
-        pos = value_at + length
 
 
 def encode_item(tag: int, value: bytes) -> bytes:

@@ -6,7 +6,7 @@ import logging
 
 from shared.protocols.errors import Problem, ProtocolError, Truncated
 from shared.protocols.klv import UL_PREFIX, keys_match
-from shared.protocols.st0601 import UAS_LS_KEY, UasLocalSet, decode_local_set, packet_span
+from shared.protocols.st0601 import UAS_LS_KEY, UasLocalSet, Values, decode_values, packet_span
 
 logger = logging.getLogger(__name__)
 
@@ -31,9 +31,16 @@ class KlvStreamReader:
 
     def feed(self, data: bytes) -> list[tuple[int, UasLocalSet]]:
         """Packets completed by ``data``; damaged ones become problems."""
+        return [
+            (offset, UasLocalSet(**values, present=frozenset(values), other_items=other))  # type: ignore[arg-type]
+            for offset, (values, other) in self.feed_values(data)
+        ]
+
+    def feed_values(self, data: bytes) -> list[tuple[int, Values]]:
+        """:meth:`feed` as each packet's values by field name and other items (see ``decode_values``)."""
         self._buf.extend(data)
         buf = bytes(self._buf)
-        out: list[tuple[int, UasLocalSet]] = []
+        out: list[tuple[int, Values]] = []
         pos = 0
         quiet = 0
         while True:
@@ -59,13 +66,13 @@ class KlvStreamReader:
                 pos = end
                 continue
             try:
-                ls, end = decode_local_set(buf, pos)
+                packet, end = decode_values(buf, pos)
             except ProtocolError as exc:
                 self._problem(exc)
                 quiet = end
                 pos += 1
                 continue
-            out.append((self._base + pos, ls))
+            out.append((self._base + pos, packet))
             pos = end
         del self._buf[:pos]
         self._base += pos

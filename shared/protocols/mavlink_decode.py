@@ -2,8 +2,9 @@
 
 One sample per GLOBAL_POSITION_INT of the chosen system, combined with the latest ATTITUDE,
 GIMBAL_DEVICE_ATTITUDE_STATUS and CAMERA_FOV_STATUS that arrived within ``max_age_ms`` before it
-(arrival time, since each component counts ``time_boot_ms`` on its own clock). The sample time is the
-position's ``time_boot_ms`` moved onto UTC: by SYSTEM_TIME when the autopilot sends a valid one,
+(arrival time, since each component counts ``time_boot_ms`` on its own clock); a position with no recent
+ATTITUDE (autopilots send positions before the first attitude) is a sample with its attitude unknown.
+The sample time is the position's ``time_boot_ms`` moved onto UTC: by SYSTEM_TIME when the autopilot sends a valid one,
 otherwise by the smallest (arrival - boot) offset seen so far, which removes transport delay and jitter.
 """
 
@@ -14,7 +15,7 @@ import math
 import struct
 from dataclasses import dataclass, field
 from datetime import datetime
-from typing import TypeVar
+from typing import Any, TypeVar
 
 from pydantic import ValidationError
 from pymavlink.dialects.v20 import common as mavlink2
@@ -24,13 +25,11 @@ from shared.contracts.common import (
     AngleFrame,
     Attitude,
     CameraState,
-    GeoPosition,
     GimbalAttitude,
-    VelocityNED,
 )
 from shared.contracts.telemetry import Telemetry, TelemetrySource
-from shared.protocols.errors import Problem
-from shared.protocols.mavlink_framing import FrameSplitter, TlogSplitter
+from shared.protocols.errors import Problem, note
+from shared.protocols.mavlink_framing import FrameSplitter, TlogSplitter, message_id
 from shared.protocols.rotations import level_pitch, ypr_from_quat
 from shared.protocols.sample import from_unix_us, sample_id, to_unix_us, validation_detail
 
@@ -70,6 +69,8 @@ class _Clock:
         return boot_ms * 1000 + offset
 
 
+Row = tuple[int, dict[str, Any]]
+"""A sample's byte offset and its fields, before the contract validates them."""
 T = TypeVar("T")
 Stamped = tuple[int, T]
 """A decoded value with its arrival time (UTC us)."""
@@ -128,24 +129,41 @@ class MavlinkTelemetryDecoder:
     def feed_datagram(self, data: bytes, arrival: datetime) -> list[Telemetry]:
         """Samples completed by one datagram (or any chunk of a raw stream) received at ``arrival``."""
         arrival_us = to_unix_us(arrival)
-        out: list[Telemetry] = []
+        out: list[Row] = []
         for offset, frame in self._frames.feed(data):
             self._frame(frame, arrival_us, offset, out)
-        return out
+        return self._validated(out)
 
     def feed_tlog(self, data: bytes) -> list[Telemetry]:
         """Samples completed by a chunk of .tlog bytes."""
-        out: list[Telemetry] = []
+        return self._validated(self.tlog_rows(data))
+
+    def tlog_rows(self, data: bytes) -> list[Row]:
+        """The (offset, sample fields) completed by a chunk of .tlog bytes, for validation in bulk."""
+        out: list[Row] = []
         for offset, stamp, frame in self._tlog.feed(data):
             self._frame(frame, stamp, offset, out)
         return out
+
+    def _validated(self, rows: list[Row]) -> list[Telemetry]:
+        samples = []
+        for offset, fields in rows:
+            try:
+                samples.append(Telemetry.model_validate(fields))
+            except ValidationError as exc:
+                message = f"GLOBAL_POSITION_INT out of range: {validation_detail(exc)}"
+                self._problems.append(Problem(message, offset=offset, fmt="mavlink"))
+        return samples
 
     def finish(self) -> None:
         """Report what is cut short at the end of the input."""
         self._frames.finish()
         self._tlog.finish()
 
-    def _frame(self, frame: bytes, arrival_us: int, offset: int, out: list[Telemetry]) -> None:
+    def _frame(self, frame: bytes, arrival_us: int, offset: int, out: list[Row]) -> None:
+        if message_id(frame) not in HANDLED_IDS:  # counted, not decoded (nor its CRC checked)
+            self.messages += 1
+            return
         try:
             msg = self._mav.decode(bytearray(frame))
         except _DECODE_ERRORS as exc:
@@ -163,7 +181,7 @@ class MavlinkTelemetryDecoder:
             if sysid not in self._ignored_systems:
                 self._ignored_systems.add(sysid)
                 self._problems.append(
-                    Problem(f"ignoring system {sysid}; reading system {self.system_id}", offset=offset, fmt="mavlink")
+                    note(f"ignoring system {sysid}; reading system {self.system_id}", offset=offset, fmt="mavlink")
                 )
             return
         system = self._systems.setdefault(sysid, _System())
@@ -171,9 +189,9 @@ class MavlinkTelemetryDecoder:
         if clock.observe(int(msg.time_boot_ms), arrival_us):
             logger.info("system %d component %d rebooted", sysid, msg.get_srcComponent())
             system.forget()
-        sample = handler(self, system, msg, arrival_us, offset)
-        if sample is not None:
-            out.append(sample)
+        fields = handler(self, system, msg, arrival_us, offset)
+        if fields is not None:
+            out.append((offset, fields))
 
     def _system_time(self, system: _System, msg: mavlink2.MAVLink_message, arrival_us: int, offset: int) -> None:
         if msg.time_unix_usec > 0:
@@ -225,40 +243,36 @@ class MavlinkTelemetryDecoder:
 
     def _position(
         self, system: _System, msg: mavlink2.MAVLink_message, arrival_us: int, offset: int
-    ) -> Telemetry | None:
+    ) -> dict[str, Any] | None:
         attitude = _fresh(system.attitude, arrival_us, self.max_age_us)
         if attitude is None:
             self._problems.append(
-                Problem("GLOBAL_POSITION_INT without a recent ATTITUDE; no sample", offset=offset, fmt="mavlink")
+                note("GLOBAL_POSITION_INT without a recent ATTITUDE; attitude unknown", offset=offset, fmt="mavlink")
             )
-            return None
         if msg.lat == 0 and msg.lon == 0:
-            self._problems.append(Problem("GLOBAL_POSITION_INT without a fix (0, 0)", offset=offset, fmt="mavlink"))
+            self._problems.append(note("GLOBAL_POSITION_INT without a fix (0, 0)", offset=offset, fmt="mavlink"))
             return None
         clock = system.clocks[msg.get_srcComponent()]
         sample_time = from_unix_us(clock.utc_us(int(msg.time_boot_ms)), fmt="mavlink", offset=offset)
         gimbal = _fresh(system.gimbal, arrival_us, self.max_age_us) or _fresh(
             system.camera_attitude, arrival_us, self.max_age_us
         )
-        try:
-            return Telemetry(
-                id=sample_id(self.asset, TelemetrySource.MAVLINK, sample_time),
-                asset=self.asset,
-                sample_time=sample_time,
-                source=TelemetrySource.MAVLINK,
-                position=GeoPosition(
-                    lat=msg.lat / 1e7, lon=msg.lon / 1e7, alt_m=msg.alt / 1000.0, alt_ref=AltitudeReference.MSL
-                ),
-                platform=attitude,
-                gimbal=gimbal,
-                camera=_fresh(system.camera, arrival_us, self.max_age_us),
-                velocity=VelocityNED(north=msg.vx / 100.0, east=msg.vy / 100.0, down=msg.vz / 100.0),
-            )
-        except ValidationError as exc:
-            self._problems.append(
-                Problem(f"GLOBAL_POSITION_INT out of range: {validation_detail(exc)}", offset=offset, fmt="mavlink")
-            )
-            return None
+        return {
+            "id": sample_id(self.asset, TelemetrySource.MAVLINK, sample_time),
+            "asset": self.asset,
+            "sample_time": sample_time,
+            "source": TelemetrySource.MAVLINK,
+            "position": {
+                "lat": msg.lat / 1e7,
+                "lon": msg.lon / 1e7,
+                "alt_m": msg.alt / 1000.0,
+                "alt_ref": AltitudeReference.MSL,
+            },
+            "platform": attitude,
+            "gimbal": gimbal,
+            "camera": _fresh(system.camera, arrival_us, self.max_age_us),
+            "velocity": {"north": msg.vx / 100.0, "east": msg.vy / 100.0, "down": msg.vz / 100.0},
+        }
 
 
 _HANDLERS = {
@@ -268,3 +282,5 @@ _HANDLERS = {
     "CAMERA_FOV_STATUS": MavlinkTelemetryDecoder._camera_fov,
     "SYSTEM_TIME": MavlinkTelemetryDecoder._system_time,
 }
+HANDLED_IDS = frozenset(getattr(mavlink2, f"MAVLINK_MSG_ID_{name}") for name in _HANDLERS)
+"""Message ids of the handled messages: a frame of any other is skipped before pymavlink decodes it."""

@@ -41,6 +41,13 @@ def frame_length(buf: bytes | bytearray, pos: int) -> int | None:
     return HEADER_V1 + buf[pos + 1] + CRC_LEN
 
 
+def message_id(frame: bytes) -> int:
+    """The message id in a frame's header (24-bit little-endian in MAVLink 2, one byte in MAVLink 1); -1 if cut."""
+    if frame[:1] == b"\xfd":
+        return int.from_bytes(frame[7:10], "little") if len(frame) >= HEADER_V2 else -1
+    return frame[5] if len(frame) >= HEADER_V1 else -1
+
+
 def tlog_record(frame: bytes, time_us: int) -> bytes:
     """One .tlog record: the time stamp, then the frame."""
     return _TLOG_STAMP.pack(time_us) + frame

@@ -4,11 +4,14 @@ from __future__ import annotations
 
 import logging
 import os
-from collections.abc import Iterable, Iterator
+import tempfile
+from collections.abc import Callable, Iterable, Iterator
 from datetime import datetime, timedelta
 from pathlib import Path
+from typing import Any
 
 from shared.contracts.telemetry import Telemetry
+from shared.protocols.dataflash import read_dataflash
 from shared.protocols.detect import SNIFF_BYTES, TelemetryFormat, detect_format
 from shared.protocols.dji_srt import parse_srt
 from shared.protocols.dji_telemetry import srt_to_telemetry
@@ -18,37 +21,60 @@ from shared.protocols.klv_stream import KlvStreamReader
 from shared.protocols.klv_telemetry import KlvTelemetryDecoder
 from shared.protocols.mavlink_decode import MavlinkTelemetryDecoder
 from shared.protocols.mpegts import TsKlvDemuxer
-from shared.protocols.sample import asset_name
+from shared.protocols.sample import asset_name, validate_samples
+from shared.protocols.ulog import read_ulog
 
 logger = logging.getLogger(__name__)
 
 CHUNK = 1 << 20
+LOG_READERS: dict[str, Callable[[str | os.PathLike[str], str], tuple[list[Telemetry], list[Problem]]]] = {
+    "dataflash": read_dataflash,
+    "ulog": read_ulog,
+}
+"""Onboard-log formats, read from a file by their libraries (DFReader, pyulog) rather than from chunks."""
 
 
 def _read_tlog(chunks: Iterable[bytes], asset: str) -> tuple[list[Telemetry], list[Problem]]:
     decoder = MavlinkTelemetryDecoder(asset)
-    samples = [s for chunk in chunks for s in decoder.feed_tlog(chunk)]
+    rows = [row for chunk in chunks for row in decoder.tlog_rows(chunk)]
     decoder.finish()
-    return samples, decoder.problems
+    samples, refused = validate_samples([f for _, f in rows], [(offset, None) for offset, _ in rows], "mavlink")
+    return samples, decoder.problems + refused
+
+
+class _KlvRows:
+    """Sample fields of KLV packets, validated together at the end (see ``validate_samples``)."""
+
+    def __init__(self, asset: str) -> None:
+        self.decoder = KlvTelemetryDecoder(asset)
+        self.rows: list[dict[str, Any]] = []
+        self.places: list[tuple[int | None, int | None]] = []
+
+    def push(self, values: dict[str, Any], offset: int) -> None:
+        fields = self.decoder.fields_of_values(values, offset=offset)
+        if fields is not None:
+            self.rows.append(fields)
+            self.places.append((offset, None))
+
+    def samples(self) -> tuple[list[Telemetry], list[Problem]]:
+        samples, refused = validate_samples(self.rows, self.places, "klv")
+        return samples, self.decoder.problems + refused
 
 
 def _read_klv(chunks: Iterable[bytes], asset: str) -> tuple[list[Telemetry], list[Problem]]:
     reader = KlvStreamReader()
-    decoder = KlvTelemetryDecoder(asset)
-    samples: list[Telemetry] = []
+    rows = _KlvRows(asset)
     for chunk in chunks:
-        for offset, ls in reader.feed(chunk):
-            sample = decoder.push(ls, offset=offset)
-            if sample is not None:
-                samples.append(sample)
+        for offset, (values, _) in reader.feed_values(chunk):
+            rows.push(values, offset)
     reader.finish()
-    return samples, reader.problems + decoder.problems
+    samples, problems = rows.samples()
+    return samples, reader.problems + problems
 
 
 def _read_mpegts(chunks: Iterable[bytes], asset: str) -> tuple[list[Telemetry], list[Problem]]:
     demuxer = TsKlvDemuxer()
-    decoder = KlvTelemetryDecoder(asset)
-    samples: list[Telemetry] = []
+    rows = _KlvRows(asset)
     problems: list[Problem] = []
     pid: int | None = None
 
@@ -64,16 +90,15 @@ def _read_mpegts(chunks: Iterable[bytes], asset: str) -> tuple[list[Telemetry], 
             problems.append(Problem(f"second KLV stream on PID {unit_pid} ignored", offset=offset, fmt="mpegts"))
             continue
         reader = KlvStreamReader()
-        found = reader.feed(data)
+        found = reader.feed_values(data)
         reader.finish()
         problems.extend(Problem(f"in the PES: {p.message}", offset=offset, fmt="klv") for p in reader.problems)
-        for _, ls in found:
-            sample = decoder.push(ls, offset=offset)
-            if sample is not None:
-                samples.append(sample)
+        for _, (values, _) in found:
+            rows.push(values, offset)
     if demuxer.packets and not demuxer.klv_pids:
         problems.append(Problem("no KLV stream in the PMT (stream type 0x15 or 'KLVA')", offset=0, fmt="mpegts"))
-    return samples, demuxer.problems + problems + decoder.problems
+    samples, more = rows.samples()
+    return samples, demuxer.problems + problems + more
 
 
 def _position(problem: Problem) -> int:
@@ -89,7 +114,14 @@ def read_telemetry_bytes(
     start_time: datetime | None = None,
 ) -> tuple[list[Telemetry], list[Problem]]:
     """Samples and problems of a whole telemetry file held in memory (see ``read_telemetry_file``)."""
-    return _read(fmt or detect_format(data), [data], asset, utc_offset, start_time)
+    detected = fmt or detect_format(data)
+    if detected in LOG_READERS:
+        with tempfile.NamedTemporaryFile(suffix=f".{detected}") as handle:
+            handle.write(data)
+            handle.flush()
+            samples, problems = LOG_READERS[detected](handle.name, asset)
+        return samples, collapse(sorted(problems, key=_position))
+    return _read(detected, [data], asset, utc_offset, start_time)
 
 
 def read_telemetry_file(
@@ -112,6 +144,9 @@ def read_telemetry_file(
     with file_path.open("rb") as handle:
         head = handle.read(SNIFF_BYTES)
         detected = fmt or detect_format(head)
+        if detected in LOG_READERS:
+            samples, problems = LOG_READERS[detected](file_path, name)
+            return samples, collapse(sorted(problems, key=_position))
         if detected in ("srt", "jsonl"):
             return _read(detected, [head + handle.read()], name, utc_offset, start_time)
 

@@ -5,10 +5,14 @@ from __future__ import annotations
 import logging
 import math
 
+import numpy as np
+from numpy.typing import NDArray
+
 from shared.contracts.common import AngleFrame, Attitude, GimbalAttitude
 
 logger = logging.getLogger(__name__)
 
+FloatArray = NDArray[np.float64]
 Quaternion = tuple[float, float, float, float]
 """(w, x, y, z), Hamilton convention; rotates body axes into the reference (earth or platform) frame."""
 
@@ -53,6 +57,19 @@ def ypr_from_quat(q: Quaternion) -> tuple[float, float, float]:
     pitch = math.asin(max(-1.0, min(1.0, 2.0 * (w * y - z * x))))
     yaw = math.atan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))
     return wrap_deg(math.degrees(yaw)), math.degrees(pitch), wrap_deg(math.degrees(roll))
+
+
+def ypr_from_quat_arrays(
+    w: FloatArray, x: FloatArray, y: FloatArray, z: FloatArray
+) -> tuple[FloatArray, FloatArray, FloatArray]:
+    """:func:`ypr_from_quat` over arrays of quaternions (normalized first); NaN where a quaternion is zero."""
+    norm = np.sqrt(w * w + x * x + y * y + z * z)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        w, x, y, z = (np.where(norm > 1e-9, c / norm, np.nan) for c in (w, x, y, z))
+    roll = np.arctan2(2.0 * (w * x + y * z), 1.0 - 2.0 * (x * x + y * y))
+    pitch = np.arcsin(np.clip(2.0 * (w * y - z * x), -1.0, 1.0))
+    yaw = np.arctan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))
+    return np.degrees(yaw), np.degrees(pitch), np.degrees(roll)
 
 
 def quat_multiply(a: Quaternion, b: Quaternion) -> Quaternion:

@@ -2,9 +2,15 @@
 
 from __future__ import annotations
 
+import collections.abc
 import logging
 import math
+import operator
+import struct
+from collections.abc import Callable
 from dataclasses import dataclass, field, replace
+from dataclasses import field as dataclass_field
+from typing import Any
 
 from shared.protocols.errors import ProtocolError, Truncated
 from shared.protocols.klv import (
@@ -12,9 +18,9 @@ from shared.protocols.klv import (
     bcc16,
     ber_length,
     encode_item,
-    iter_items,
     keys_match,
     read_ber_length,
+    read_ber_oid,
 )
 
 logger = logging.getLogger(__name__)
@@ -42,6 +48,15 @@ class Mapping:
     lo: float
     hi: float
     wraps: bool = False
+    scale: float = dataclass_field(init=False)
+    """Integer steps per unit of the value."""
+
+    def __post_init__(self) -> None:
+        if self.signed:
+            scale = ((1 << (8 * self.size)) - 2) / (2 * self.hi)
+        else:
+            scale = ((1 << (8 * self.size)) - 1) / (self.hi - self.lo)
+        object.__setattr__(self, "scale", scale)
 
     @property
     def error_value(self) -> int | None:
@@ -49,9 +64,7 @@ class Mapping:
         return -(1 << (8 * self.size - 1)) if self.signed else None
 
     def _scale(self) -> float:
-        if self.signed:
-            return ((1 << (8 * self.size)) - 2) / (2 * self.hi)
-        return ((1 << (8 * self.size)) - 1) / (self.hi - self.lo)
+        return self.scale
 
     def encode(self, value: float) -> bytes:
         """Integer bytes of ``value``; signed tags out of range get the error value, others raise."""
@@ -96,9 +109,28 @@ MAPPINGS: dict[int, Mapping] = {
     19: Mapping("sensor_rel_elevation_deg", 4, True, -180.0, 180.0),
     20: Mapping("sensor_rel_roll_deg", 4, False, 0.0, 360.0, wraps=True),
     21: Mapping("slant_range_m", 4, False, 0.0, 5_000_000.0),
+    22: Mapping("target_width_m", 2, False, 0.0, 10_000.0),
     23: Mapping("frame_center_lat_deg", 4, True, -90.0, 90.0),
     24: Mapping("frame_center_lon_deg", 4, True, -180.0, 180.0),
     25: Mapping("frame_center_elevation_m", 2, False, -900.0, 19_000.0),
+    26: Mapping("offset_corner_lat1_deg", 2, True, -0.075, 0.075),
+    27: Mapping("offset_corner_lon1_deg", 2, True, -0.075, 0.075),
+    28: Mapping("offset_corner_lat2_deg", 2, True, -0.075, 0.075),
+    29: Mapping("offset_corner_lon2_deg", 2, True, -0.075, 0.075),
+    30: Mapping("offset_corner_lat3_deg", 2, True, -0.075, 0.075),
+    31: Mapping("offset_corner_lon3_deg", 2, True, -0.075, 0.075),
+    32: Mapping("offset_corner_lat4_deg", 2, True, -0.075, 0.075),
+    33: Mapping("offset_corner_lon4_deg", 2, True, -0.075, 0.075),
+    75: Mapping("sensor_ellipsoid_height_m", 2, False, -900.0, 19_000.0),
+    78: Mapping("frame_center_hae_m", 2, False, -900.0, 19_000.0),
+    82: Mapping("corner_lat1_deg", 4, True, -90.0, 90.0),
+    83: Mapping("corner_lon1_deg", 4, True, -180.0, 180.0),
+    84: Mapping("corner_lat2_deg", 4, True, -90.0, 90.0),
+    85: Mapping("corner_lon2_deg", 4, True, -180.0, 180.0),
+    86: Mapping("corner_lat3_deg", 4, True, -90.0, 90.0),
+    87: Mapping("corner_lon3_deg", 4, True, -180.0, 180.0),
+    88: Mapping("corner_lat4_deg", 4, True, -90.0, 90.0),
+    89: Mapping("corner_lon4_deg", 4, True, -180.0, 180.0),
     90: Mapping("platform_pitch_deg", 4, True, -90.0, 90.0),
     91: Mapping("platform_roll_deg", 4, True, -90.0, 90.0),
 }
@@ -111,7 +143,10 @@ class UasLocalSet:
     """The decoded content of one UAS Datalink LS packet; None means absent or reported out of range.
 
     Angles in degrees (platform relative to true north and local level, sensor relative to the
-    platform), altitudes in metres above mean sea level, time in microseconds since 1970 (UTC).
+    platform), altitudes in metres above mean sea level (``*_ellipsoid_height_m``, ``*_hae_m``: above the
+    WGS84 ellipsoid), time in microseconds since 1970 (UTC). Image corners are numbered as ST 0601 does:
+    1 upper left, 2 upper right, 3 lower right, 4 lower left; ``offset_corner_*`` are offsets from the
+    frame centre (tags 26-33), ``corner_*`` full positions (tags 82-89).
     """
 
     precision_time_us: int | None = None
@@ -130,16 +165,63 @@ class UasLocalSet:
     frame_center_lat_deg: float | None = None
     frame_center_lon_deg: float | None = None
     frame_center_elevation_m: float | None = None
+    target_width_m: float | None = None
+    offset_corner_lat1_deg: float | None = None
+    offset_corner_lon1_deg: float | None = None
+    offset_corner_lat2_deg: float | None = None
+    offset_corner_lon2_deg: float | None = None
+    offset_corner_lat3_deg: float | None = None
+    offset_corner_lon3_deg: float | None = None
+    offset_corner_lat4_deg: float | None = None
+    offset_corner_lon4_deg: float | None = None
+    sensor_ellipsoid_height_m: float | None = None
+    frame_center_hae_m: float | None = None
+    corner_lat1_deg: float | None = None
+    corner_lon1_deg: float | None = None
+    corner_lat2_deg: float | None = None
+    corner_lon2_deg: float | None = None
+    corner_lat3_deg: float | None = None
+    corner_lon3_deg: float | None = None
+    corner_lat4_deg: float | None = None
+    corner_lon4_deg: float | None = None
     ls_version: int | None = None
     present: frozenset[str] = field(default=frozenset())
     """Names of the fields this packet carried (an error value counts as carried, with value None)."""
     other_items: tuple[tuple[int, bytes], ...] = ()
     """Items of tags this module does not map, kept as raw bytes in packet order."""
 
+    def corners(self) -> list[tuple[float, float]] | None:
+        """(lat, lon) of the four image corners (1..4): full positions, else centre plus offsets; None if not all."""
+        return corners_of({name: getattr(self, name) for name in CORNER_FIELDS})
+
+    def values(self) -> dict[str, Any]:
+        """The fields this packet carried, by name (see ``present``)."""
+        return {name: getattr(self, name) for name in self.present}
+
     def merged_onto(self, previous: UasLocalSet) -> UasLocalSet:
         """``previous`` updated with what this packet carried (ST 0601 lets packets omit unchanged tags)."""
         updates = {name: getattr(self, name) for name in self.present}
         return replace(previous, **updates, present=previous.present | self.present)
+
+
+_FULL_CORNERS = [(f"corner_lat{i}_deg", f"corner_lon{i}_deg") for i in range(1, 5)]
+_OFFSET_CORNERS = [(f"offset_corner_lat{i}_deg", f"offset_corner_lon{i}_deg") for i in range(1, 5)]
+CORNER_FIELDS = [name for pair in _FULL_CORNERS + _OFFSET_CORNERS for name in pair] + [
+    "frame_center_lat_deg",
+    "frame_center_lon_deg",
+]
+
+
+def corners_of(values: collections.abc.Mapping[str, Any]) -> list[tuple[float, float]] | None:
+    """:meth:`UasLocalSet.corners` of local-set values by field name."""
+    full = [(values.get(lat), values.get(lon)) for lat, lon in _FULL_CORNERS]
+    if all(lat is not None and lon is not None for lat, lon in full):
+        return full  # type: ignore[return-value]
+    lat0, lon0 = values.get("frame_center_lat_deg"), values.get("frame_center_lon_deg")
+    offsets = [(values.get(lat), values.get(lon)) for lat, lon in _OFFSET_CORNERS]
+    if lat0 is None or lon0 is None or not all(a is not None and b is not None for a, b in offsets):
+        return None
+    return [(lat0 + dlat, lon0 + dlon) for dlat, dlon in offsets]
 
 
 def build_packet(items: list[tuple[int, bytes]]) -> bytes:
@@ -188,6 +270,13 @@ def decode_local_set(data: bytes, pos: int = 0) -> tuple[UasLocalSet, int]:
     Raises ProtocolError (with the byte offset) for a wrong key, a truncated packet, a missing or
     wrong checksum, or a malformed item.
     """
+    (values, other), end = decode_values(data, pos)
+    return UasLocalSet(**values, present=frozenset(values), other_items=other), end  # type: ignore[arg-type]
+
+
+def decode_values(data: bytes, pos: int = 0) -> tuple[Values, int]:
+    """:func:`decode_local_set` as the values carried (by field name) and the other items, without the
+    dataclass, whose 45 frozen fields cost as much to set as the packet costs to read."""
     if not keys_match(bytes(data[pos : pos + KEY_LEN]), UAS_LS_KEY):
         raise ProtocolError("not a UAS Datalink Local Set key", offset=pos, fmt="klv")
     value_at, end = packet_span(data, pos)
@@ -201,32 +290,158 @@ def decode_local_set(data: bytes, pos: int = 0) -> tuple[UasLocalSet, int]:
             offset=end - 2,
             fmt="klv",
         )
-    raw: dict[int, tuple[bytes, int]] = {}
-    other: list[tuple[int, bytes]] = []
-    for item in iter_items(data, value_at, end - 4):
-        if item.tag == TAG_CHECKSUM:
-            raise ProtocolError("checksum item before the end of the packet", offset=item.offset, fmt="klv")
-        if item.tag in MAPPINGS or item.tag in (TAG_TIME, TAG_LS_VERSION):
-            raw[item.tag] = (item.value, item.offset)
-        else:
-            other.append((item.tag, item.value))
-    return _from_raw(raw, tuple(other)), end
+    return _items(data, value_at, end - 4), end
 
 
-def _from_raw(raw: dict[int, tuple[bytes, int]], other: tuple[tuple[int, bytes], ...]) -> UasLocalSet:
+_SHORT_OF_FULL = {full: short for short, full in FULL_RANGE_TAGS.items()}
+_DECODERS = {
+    tag: (m.field, m.size, m.signed, m.lo, m.scale, m.error_value, _SHORT_OF_FULL.get(tag, 0), tag in FULL_RANGE_TAGS)
+    for tag, m in MAPPINGS.items()
+}
+
+
+Item = tuple[int, int, int, int]
+"""(tag, where the item starts, tag and length bytes, value bytes) within a local set's value."""
+Values = tuple[dict[str, object], tuple[tuple[int, bytes], ...]]
+_INT_CODES = {(1, False): "B", (1, True): "b", (2, False): "H", (2, True): "h", (4, False): "I", (4, True): "i"}
+_INT_CODES |= {(8, False): "Q", (8, True): "q"}
+MAX_LAYOUTS = 64
+"""Packet layouts remembered (a stream uses one or a few; a hostile one cannot make the cache grow)."""
+
+
+@dataclass(frozen=True, slots=True)
+class _Layout:
+    """The item layout of a packet seen before: which header bytes to compare, and one struct for every value."""
+
+    header_at: Callable[[bytes], tuple[int, ...]]
+    header: tuple[int, ...]
+    unpack: Callable[[bytes], tuple[Any, ...]]
+    slots: tuple[tuple[int, str | int, float, float, int | None, bool], ...]
+    """Per unpacked value: (kind: 0 mapped, 1 time, 2 version, 3 other; field name or tag; lo; scale; error; signed)."""
+
+    @classmethod
+    def of(cls, section: bytes, items: list[Item], skipped: set[int]) -> _Layout:
+        positions: list[int] = []
+        codes = [">"]
+        slots: list[tuple[int, str | int, float, float, int | None, bool]] = []
+        for index, (tag, at, head, length) in enumerate(items):
+            positions.extend(range(at, at + head))
+            codes.append("x" * head)
+            decoder = _DECODERS.get(tag)
+            if index in skipped:
+                codes.append("x" * length)
+            elif decoder is not None:
+                name, size, signed, lo, scale, error, _, _ = decoder
+                codes.append(_INT_CODES[size, signed])
+                slots.append((0, name, lo, scale, error, signed))
+            elif tag == TAG_TIME:
+                codes.append("Q")
+                slots.append((1, "precision_time_us", 0.0, 1.0, None, False))
+            elif tag == TAG_LS_VERSION:
+                codes.append("B")
+                slots.append((2, "ls_version", 0.0, 1.0, None, False))
+            else:
+                codes.append(f"{length}s")
+                slots.append((3, tag, 0.0, 1.0, None, False))
+        getter = operator.itemgetter(*positions) if len(positions) > 1 else _single(positions)
+        return cls(getter, tuple(getter(section)), struct.Struct("".join(codes)).unpack, tuple(slots))
+
+    def values(self, section: bytes) -> Values | None:
+        """The section's values if it has this layout, else None."""
+        if self.header_at(section) != self.header:
+            return None
+        values: dict[str, object] = {}
+        other: list[tuple[int, bytes]] = []
+        for (kind, name, lo, scale, error, signed), raw in zip(self.slots, self.unpack(section), strict=True):
+            if kind == 0:
+                values[name] = None if raw == error else (raw / scale if signed else lo + raw / scale)  # type: ignore[index]
+            elif kind == 3:
+                other.append((name, raw))  # type: ignore[arg-type]
+            else:
+                values[name] = raw  # type: ignore[index]
+        return values, tuple(other)
+
+
+def _single(positions: list[int]) -> Callable[[bytes], tuple[int, ...]]:
+    return lambda section: tuple(section[i] for i in positions)
+
+
+_LAYOUTS: dict[int, list[_Layout]] = {}
+
+
+def _items(data: bytes, start: int, stop: int) -> Values:
+    """The mapped values (by field name) and the other items of a local set's value ``data[start:stop]``.
+
+    A stream repeats one packet layout (the same tags, in the same order, with the same lengths): the values
+    of a packet whose tag and length bytes are those of a layout seen before come out of one struct; any
+    other packet is read item by item (:func:`_read_items`), and its layout remembered.
+    """
+    section = bytes(data[start:stop])
+    known = _LAYOUTS.get(len(section), [])
+    for layout in known:
+        found = layout.values(section)
+        if found is not None:
+            return found
+    values, other, items, skipped = _read_items(section)
+    if len(_LAYOUTS) < MAX_LAYOUTS and len(known) < 4:
+        _LAYOUTS.setdefault(len(section), []).append(_Layout.of(section, items, skipped))
+    return values, other
+
+
+def _read_items(data: bytes) -> tuple[dict[str, object], tuple[tuple[int, bytes], ...], list[Item], set[int]]:
+    """Item by item: tags and lengths are BER (one-byte forms inline), values as :meth:`Mapping.decode`."""
     values: dict[str, object] = {}
-    for tag, (value, offset) in raw.items():
-        if tag == TAG_TIME:
-            _check_size(tag, value, 8, offset)
-            values["precision_time_us"] = int.from_bytes(value, "big")
+    other: list[tuple[int, bytes]] = []
+    items: list[Item] = []
+    skipped: set[int] = set()
+    full_seen: dict[int, int] = {}
+    pos, stop = 0, len(data)
+    while pos < stop:
+        at = pos
+        tag = data[pos]
+        if tag & 0x80:
+            tag, pos = read_ber_oid(data, pos, stop)
+        else:
+            pos += 1
+        if pos >= stop:
+            raise Truncated("truncated: length byte missing", offset=pos, fmt="klv")
+        length = data[pos]
+        if length & 0x80:
+            length, pos = read_ber_length(data, pos, end=stop)
+        else:
+            pos += 1
+        after = pos + length
+        if after > stop:
+            raise ProtocolError(f"item tag {tag} claims {length} bytes, only {stop - pos} left", offset=at, fmt="klv")
+        items.append((tag, at, pos - at, length))
+        decoder = _DECODERS.get(tag)
+        if decoder is not None:
+            name, size, signed, lo, scale, error, short_of, has_full = decoder
+            if length != size:
+                raise ProtocolError(f"tag {tag} has {length} bytes, expected {size}", offset=at, fmt="klv")
+            if short_of:
+                full_seen[short_of] = len(items) - 1
+                for i, (earlier, *_) in enumerate(items[:-1]):  # a short-range tag before it is superseded
+                    if earlier == short_of:
+                        skipped.add(i)
+            elif has_full and tag in full_seen:  # the full-range tag of this value came first: it wins
+                skipped.add(len(items) - 1)
+                pos = after
+                continue
+            raw = int.from_bytes(data[pos:after], "big", signed=signed)
+            values[name] = None if raw == error else (raw / scale if signed else lo + raw / scale)
+        elif tag == TAG_TIME:
+            _check_size(tag, data[pos:after], 8, at)
+            values["precision_time_us"] = int.from_bytes(data[pos:after], "big")
         elif tag == TAG_LS_VERSION:
-            _check_size(tag, value, 1, offset)
-            values["ls_version"] = value[0]
-        elif FULL_RANGE_TAGS.get(tag) not in raw:
-            mapping = MAPPINGS[tag]
-            _check_size(tag, value, mapping.size, offset)
-            values[mapping.field] = mapping.decode(value)
-    return UasLocalSet(**values, present=frozenset(values), other_items=other)  # type: ignore[arg-type]
+            _check_size(tag, data[pos:after], 1, at)
+            values["ls_version"] = data[pos]
+        elif tag == TAG_CHECKSUM:
+            raise ProtocolError("checksum item before the end of the packet", offset=at, fmt="klv")
+        else:
+            other.append((tag, bytes(data[pos:after])))
+        pos = after
+    return values, tuple(other), items, skipped
 
 
 def _check_size(tag: int, value: bytes, size: int, offset: int) -> None:

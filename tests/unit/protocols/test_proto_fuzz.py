@@ -22,6 +22,7 @@ from shared.protocols.mpegts_mux import TsKlvMuxer
 from shared.protocols.reader import read_telemetry_bytes
 from shared.protocols.st0601 import decode_local_set
 from tests.unit.protocols.proto_builders import klv_stream, sample, tlog_stream
+from tests.unit.protocols.proto_logs import dataflash_log, flight, ulog_log
 
 FUZZ = settings(max_examples=300, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 KLV = klv_stream(3)
@@ -32,7 +33,17 @@ _SRT_RECORD = SrtRecord(
 )
 SRT = "".join(write_srt([_SRT_RECORD, _SRT_RECORD], variant) for variant in SrtVariant)
 JSONL = dumps_jsonl([sample(0), sample(1)])
-VALID = {"klv": KLV, "tlog": TLOG, "mpegts": TS, "srt": SRT.encode(), "jsonl": JSONL}
+DATAFLASH = dataflash_log(flight(0.6))
+ULOG = ulog_log(flight(0.6))
+VALID = {
+    "klv": KLV,
+    "tlog": TLOG,
+    "mpegts": TS,
+    "srt": SRT.encode(),
+    "jsonl": JSONL,
+    "dataflash": DATAFLASH,
+    "ulog": ULOG,
+}
 
 
 @st.composite

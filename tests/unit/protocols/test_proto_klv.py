@@ -6,8 +6,8 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from shared.contracts.common import AltitudeReference, AngleFrame
-from shared.protocols.errors import ProtocolError, Truncated
+from shared.contracts.common import AltitudeReference, AngleFrame, GeoPoint, GeoPosition
+from shared.protocols.errors import ProtocolError, Severity, Truncated
 from shared.protocols.klv import bcc16, ber_length, ber_oid, read_ber_length, read_ber_oid
 from shared.protocols.klv_stream import KlvStreamReader
 from shared.protocols.klv_telemetry import KlvTelemetryDecoder, local_set_to_telemetry, telemetry_to_local_set
@@ -278,3 +278,72 @@ def test_conversion_states_its_frames() -> None:
 def test_only_msl_altitudes_can_be_encoded() -> None:
     with pytest.raises(ValueError, match="MSL"):
         telemetry_to_local_set(sample(0, alt_ref=AltitudeReference.ELLIPSOID))
+
+
+def test_where_the_sensor_looks_reaches_the_contract() -> None:
+    centre = GeoPosition(lat=45.0712, lon=7.6843, alt_m=241.5, alt_ref=AltitudeReference.MSL)
+    corners = [GeoPoint(lat=45.0712 + dlat, lon=7.6843 + dlon) for dlat, dlon in CORNER_OFFSETS]
+    original = sample(0).model_copy(
+        update={"frame_center": centre, "frame_corners": corners, "slant_range_m": 812.4, "target_width_m": 305.2}
+    )
+    ls = telemetry_to_local_set(original)
+    packet = encode_local_set(ls)
+    decoded, _ = decode_local_set(packet)
+    assert decoded.corner_lat1_deg is not None and decoded.offset_corner_lat1_deg is not None  # 82-89 and 26-33
+    got = local_set_to_telemetry(decoded, "uav1")
+    assert got.frame_center is not None and got.frame_center.alt_ref is AltitudeReference.MSL
+    assert (got.frame_center.lat, got.frame_center.lon) == pytest.approx((45.0712, 7.6843), abs=1e-7)
+    assert got.frame_center.alt_m == pytest.approx(241.5, abs=0.2)
+    assert got.slant_range_m == pytest.approx(812.4, abs=0.01)
+    assert got.target_width_m == pytest.approx(305.2, abs=0.1)
+    assert got.frame_corners is not None
+    for want, have in zip(corners, got.frame_corners, strict=True):
+        assert (have.lat, have.lon) == pytest.approx((want.lat, want.lon), abs=1e-7)
+
+
+def test_corner_offsets_alone_are_added_to_the_frame_centre() -> None:
+    items = [(2, T0_US.to_bytes(8, "big")), (23, MAPPINGS[23].encode(-10.5424)), (24, MAPPINGS[24].encode(29.1579))]
+    for i, (dlat, dlon) in enumerate(CORNER_OFFSETS):
+        items += [(26 + 2 * i, MAPPINGS[26 + 2 * i].encode(dlat)), (27 + 2 * i, MAPPINGS[27 + 2 * i].encode(dlon))]
+    decoded, _ = decode_local_set(build_packet(items))
+    corners = decoded.corners()
+    assert corners is not None
+    resolution = MAPPINGS[26].resolution
+    assert resolution == pytest.approx(0.075 / 32767)
+    for (lat, lon), (dlat, dlon) in zip(corners, CORNER_OFFSETS, strict=True):
+        assert lat == pytest.approx(-10.5424 + dlat, abs=resolution + 1e-7)
+        assert lon == pytest.approx(29.1579 + dlon, abs=resolution + 1e-7)
+    without_centre, _ = decode_local_set(build_packet([items[0], *items[3:]]))
+    assert without_centre.corners() is None
+
+
+def test_far_corners_travel_only_in_the_full_precision_tags() -> None:
+    centre = GeoPosition(lat=45.0, lon=7.0, alt_m=200.0, alt_ref=AltitudeReference.MSL)
+    corners = [GeoPoint(lat=45.2, lon=6.8), GeoPoint(lat=45.2, lon=7.2), GeoPoint(lat=45.0, lon=7.1), centre_point()]
+    ls = telemetry_to_local_set(sample(0).model_copy(update={"frame_center": centre, "frame_corners": corners}))
+    assert ls.offset_corner_lat1_deg is None and ls.corner_lat1_deg == 45.2
+    got = local_set_to_telemetry(decode_local_set(encode_local_set(ls))[0], "uav1")
+    assert got.frame_corners is not None and got.frame_corners[0].lat == pytest.approx(45.2, abs=1e-7)
+
+
+def test_packet_without_platform_attitude_is_a_sample_with_attitude_unknown() -> None:
+    ls = UasLocalSet(precision_time_us=T0_US, sensor_lat_deg=45.0, sensor_lon_deg=7.0, sensor_true_alt_m=300.0)
+    decoder = KlvTelemetryDecoder("uav1")
+    got = decoder.push(decode_local_set(encode_local_set(ls))[0])
+    assert got is not None and got.platform is None
+    assert got.position.alt_m == pytest.approx(300.0, abs=0.2)
+    assert decoder.problems == []
+
+
+def test_missing_position_is_a_note_and_a_missing_time_is_damage() -> None:
+    decoder = KlvTelemetryDecoder("uav1")
+    decoder.push(UasLocalSet(platform_heading_deg=1.0, present=frozenset({"platform_heading_deg"})))
+    decoder.push(UasLocalSet(precision_time_us=T0_US, present=frozenset({"precision_time_us"})))
+    assert [p.severity for p in decoder.problems] == [Severity.DAMAGE, Severity.NOTE]
+
+
+CORNER_OFFSETS = [(0.0021, -0.0032), (0.0024, 0.0029), (-0.0018, 0.0027), (-0.0016, -0.0025)]
+
+
+def centre_point() -> GeoPoint:
+    return GeoPoint(lat=45.0, lon=6.9)

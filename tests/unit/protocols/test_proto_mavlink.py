@@ -135,15 +135,20 @@ def test_vehicle_frame_gimbal_yaw_is_moved_to_earth_with_the_heading() -> None:
     assert angles == pytest.approx((70.0, -60.0, 0.0), abs=1e-4)
 
 
-def test_position_without_recent_attitude_gives_no_sample() -> None:
+def test_position_without_recent_attitude_is_a_sample_with_attitude_unknown() -> None:
     encoder = MavlinkEncoder()
     gpi = encoder.global_position_int(0, lat_deg=45.0, lon_deg=7.0, alt_msl_m=200.0, relative_alt_m=50.0)
-    att = encoder.attitude(0, yaw_deg=0.0, pitch_deg=0.0, roll_deg=0.0)
+    att = encoder.attitude(0, yaw_deg=10.0, pitch_deg=0.0, roll_deg=0.0)
     decoder = MavlinkTelemetryDecoder("uav1", max_age_ms=500)
     late = _tlog([(gpi, T0_US), (att, T0_US + 1000), (gpi, T0_US + 2000), (gpi, T0_US + 900_000)])
     samples = decoder.feed_tlog(late)
-    assert len(samples) == 1
-    assert [p.message for p in decoder.problems] == ["GLOBAL_POSITION_INT without a recent ATTITUDE; no sample"] * 2
+    assert [s.platform is not None for s in samples] == [False, True, False]
+    assert samples[1].platform is not None and samples[1].platform.yaw_deg == pytest.approx(10.0)
+    assert all(s.position.lat == pytest.approx(45.0) for s in samples)
+    assert [p.message for p in decoder.problems] == [
+        "GLOBAL_POSITION_INT without a recent ATTITUDE; attitude unknown"
+    ] * 2
+    assert not any(p.is_damage for p in decoder.problems)
 
 
 def test_sample_time_takes_the_smallest_delay_or_system_time() -> None:

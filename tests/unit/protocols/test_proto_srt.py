@@ -78,7 +78,8 @@ def test_mavic2_crlf_spaced_colons_and_longtitude_typo() -> None:
     assert (s.position.lat, s.position.lon, s.position.alt_m) == (22.123456, 113.123456, 120.3)
     assert s.position.alt_ref is AltitudeReference.MSL
     assert s.sample_time == datetime(2019, 6, 15, 14, 24, 39, 89_231, tzinfo=UTC)
-    assert problems == ["srt: line 1: 1 cues carry no platform attitude; reported level (heading from the gimbal yaw)"]
+    assert s.platform is None
+    assert problems == ["srt: line 1: 1 cues carry no aircraft attitude; attitude unknown"]
 
 
 def test_bracketed_rel_abs_and_earth_frame_gimbal() -> None:
@@ -89,7 +90,7 @@ def test_bracketed_rel_abs_and_earth_frame_gimbal() -> None:
     assert s.position.alt_m == 42.1 and s.position.alt_ref is AltitudeReference.HOME
     assert s.gimbal is not None and s.gimbal.frame is AngleFrame.EARTH
     assert (s.gimbal.yaw_deg, s.gimbal.pitch_deg) == (12.3, -45.0)
-    assert s.platform.yaw_deg == 12.3 and s.platform.pitch_deg == 0.0
+    assert s.platform is None  # the gimbal is earth-referenced: the aircraft's attitude is not made up
     (absolute,), _ = _read(BRACKET, prefer_absolute=True)
     assert absolute.position.alt_m == 120.3 and absolute.position.alt_ref is AltitudeReference.MSL
 
