@@ -7,7 +7,15 @@ from enum import StrEnum
 from pydantic import AwareDatetime, Field
 
 from shared.contracts.base import Message
-from shared.contracts.common import Attitude, CameraState, GeoPoint, GeoPosition, GimbalAttitude, VelocityNED
+from shared.contracts.common import (
+    Attitude,
+    CameraState,
+    GeoPoint,
+    GeoPosition,
+    GimbalAttitude,
+    Pose,
+    VelocityNED,
+)
 
 
 class TelemetrySource(StrEnum):
@@ -53,3 +61,13 @@ class Telemetry(Message):
     target_width_m: float | None = Field(
         default=None, ge=0, title="Width of the ground the image covers at the frame centre (m), when reported"
     )
+
+    def pose(self) -> Pose:
+        """Where the sensor is and where it looks, as this sample reports it."""
+        return Pose(
+            position=self.position,
+            platform=self.platform,
+            gimbal=self.gimbal,
+            camera=self.camera,
+            velocity=self.velocity,
+        )
