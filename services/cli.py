@@ -33,6 +33,12 @@ def _telemetry(args: argparse.Namespace) -> int:
     return telemetry_main(args.rest)
 
 
+def _georef(args: argparse.Namespace) -> int:
+    from services.localization.georef_cli import main as georef_main
+
+    return georef_main(args.rest)
+
+
 def _eval(args: argparse.Namespace) -> int:
     func: Command = args.eval_func
     return func(args)
@@ -117,10 +123,17 @@ def build_parser() -> argparse.ArgumentParser:
     calibrate.set_defaults(func=_calibrate)
 
     telemetry = sub.add_parser(
-        "telemetry", help="print any telemetry file (tlog, KLV, MPEG-TS, SRT, JSON lines) as normalized JSON lines"
+        "telemetry",
+        help="print any telemetry file (tlog, DataFlash, ULog, KLV, MPEG-TS, SRT, JSON lines) as normalized JSON lines",
     )
     telemetry.add_argument("rest", nargs=argparse.REMAINDER, help="FILE [options]; see inus telemetry -- --help")
     telemetry.set_defaults(func=_telemetry)
+
+    georef = sub.add_parser(
+        "georef", help="ground points of each sample's image centre and corners, beside the sensor's reported ones"
+    )
+    georef.add_argument("rest", nargs=argparse.REMAINDER, help="FILE [options]; see inus georef -- --help")
+    georef.set_defaults(func=_georef)
 
     _add_eval(sub)
 
