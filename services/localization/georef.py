@@ -195,9 +195,7 @@ class Georeferencer:
         ]
         result.centre = _compare(grounds[0], reported_centre)
         reported_corners = [GroundPoint(c.lat, c.lon) for c in sample.frame_corners or []]
-        result.corners = [
-            _compare(grounds[1 + i], reported_corners[i] if reported_corners else None) for i in range(4)
-        ]
+        result.corners = [_compare(grounds[1 + i], reported_corners[i] if reported_corners else None) for i in range(4)]
         result.pixels = list(zip(self.setup.pixels, grounds[5:], strict=True))
         if fix.valid[0]:
             result.platform_range_m = float(fix.range_m[0])
