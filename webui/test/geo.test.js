@@ -1,7 +1,17 @@
 // Footprints, ellipses and oriented boxes against hand-computed flat-earth geometry.
 import { test } from "node:test";
 import assert from "node:assert/strict";
-import { footprint, ellipse, orientedRectangle, toLocal, heightAboveGround, verticalFov, bearing } from "../src/core/geo.js";
+import {
+  footprint,
+  cameraFootprint,
+  poseIsPlaceable,
+  ellipse,
+  orientedRectangle,
+  toLocal,
+  heightAboveGround,
+  verticalFov,
+  bearing,
+} from "../src/core/geo.js";
 
 const near = (a, b, tol, what) => assert.ok(Math.abs(a - b) <= tol, `${what}: ${a} vs ${b}`);
 const base = { lat: 37.942, lon: 23.646, alt_m: 100, alt_ref: "home" };
@@ -61,4 +71,30 @@ test("oriented rectangle is long along its heading", () => {
   near(c[0].north, 10, 0.01, "bow");
   near(Math.abs(c[0].east), 2, 0.01, "beam");
   near(bearing([base.lat, base.lon], orientedRectangle(base.lat, base.lon, 20, 0, 30)[0]), 30, 0.5, "bearing");
+});
+
+test("reported sensor corners are drawn as they are; without them the pose's footprint", () => {
+  const pose = { position: base, platform: { yaw_deg: 0, pitch_deg: 0, roll_deg: 0 }, gimbal: { yaw_deg: 0, pitch_deg: -90, roll_deg: 0, frame: "platform" } };
+  const reported = [
+    { lat: 37.943, lon: 23.645 },
+    { lat: 37.943, lon: 23.647 },
+    { lat: 37.941, lon: 23.647 },
+    { lat: 37.941, lon: 23.645 },
+  ];
+  const drawn = cameraFootprint(pose, reported, 90, 90, 100);
+  assert.equal(drawn.source, "reported");
+  assert.deepEqual(drawn.corners, [[37.943, 23.645], [37.943, 23.647], [37.941, 23.647], [37.941, 23.645]]);
+  const computed = cameraFootprint(pose, null, 90, 90, 100);
+  assert.equal(computed.source, "computed");
+  assert.deepEqual(computed.corners, footprint(pose, 90, 90, 100));
+  assert.equal(cameraFootprint(pose, reported.slice(0, 3), 90, 90, 100).source, "computed");
+});
+
+test("a pose with its platform attitude unknown is not placed unless the gimbal is earth-referenced", () => {
+  const bodyGimbal = { position: base, platform: null, gimbal: { yaw_deg: 0, pitch_deg: -60, roll_deg: 0, frame: "platform" } };
+  assert.equal(poseIsPlaceable(bodyGimbal), false);
+  assert.equal(cameraFootprint(bodyGimbal, null, 60, 40, 100), null);
+  const earthGimbal = { ...bodyGimbal, gimbal: { ...bodyGimbal.gimbal, frame: "earth" } };
+  assert.equal(poseIsPlaceable(earthGimbal), true);
+  assert.equal(cameraFootprint(earthGimbal, null, 60, 40, 100).source, "computed");
 });

@@ -24,6 +24,7 @@ import cv2
 from tqdm import tqdm
 
 from services.sim.world.config import WorldConfig
+from services.sim.world.footprint import OffTerrain, reported_pose, sensor_view
 from services.sim.world.formats import (
     CocoBuilder,
     mot_lines,
@@ -37,6 +38,7 @@ from services.sim.world.render import RenderOptions
 from services.sim.world.scene import World, get_world
 from services.sim.world.simcam import Frame, SimulatedCamera
 from services.sim.world.telemetry import TelemetryNoise, TelemetrySample, as_msl, to_contract
+from shared.contracts.telemetry import Telemetry
 from shared.geometry.camera import CalibrationFile, save_calibration
 from shared.geometry.surface import HeightGrid
 from shared.protocols.jsonl import write_jsonl
@@ -258,9 +260,19 @@ class _SequenceWriter:
                 for frame in encoder.telemetry_frames(m, boot_ms, home_alt_msl_m=home):
                     tlog.write(frame, utc_us)
         with (self.dir / "telemetry.klv").open("wb") as f:
-            for m in msl:
-                f.write(encode_local_set(telemetry_to_local_set(m)))
+            for s, m in zip(samples, msl, strict=True):
+                f.write(encode_local_set(telemetry_to_local_set(self._with_footprint(s, m, n_geoid))))
         return len(samples)
+
+
+    def _with_footprint(self, sample: TelemetrySample, message: Telemetry, n_geoid: float) -> Telemetry:
+        """The sample with the frame centre and corners its sensor reports (ST 0601), where it sees the ground."""
+        intrinsics = self.simcam.cam.spec.intrinsics(sample.zoom)
+        try:
+            view = sensor_view(reported_pose(sample), intrinsics, self.simcam.world.ground)
+        except OffTerrain:
+            return message
+        return message.model_copy(update=view.contract_fields(n_geoid))
 
 
 def _pose_record(frame: Frame, n: int, capture: str) -> dict[str, object]:

@@ -16,6 +16,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
+from services.sim.world.telemetry import TelemetrySample
 from shared.contracts.common import AltitudeReference, GeoPoint, GeoPosition
 from shared.geometry.camera import Intrinsics
 from shared.geometry.geodesy import LocalOrigin, geodetic_to_ecef, geodetic_to_enu, ned_to_geodetic
@@ -100,6 +101,12 @@ def ground_points(pose: CameraPose, intrinsics: Intrinsics, pixels: FloatArray, 
         step = np.linalg.solve(jac, residual[:, :, None])[:, :, 0]
         lat, lon = lat - step[:, 0], lon - step[:, 1]
     raise OffTerrain("the forward projection did not converge")
+
+
+def reported_pose(sample: TelemetrySample) -> CameraPose:
+    """The camera pose a sample reports (what the sensor itself knows, errors included)."""
+    r = sample.reported
+    return CameraPose.from_platform(r.lat, r.lon, r.h, r.platform, r.gimbal, "platform")
 
 
 def sensor_view(pose: CameraPose, intrinsics: Intrinsics, ground: Surface) -> SensorView:

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import io
 import json
 from pathlib import Path
 
@@ -9,10 +10,12 @@ import numpy as np
 import pytest
 
 from services.detection.datasets import load_dataset
+from services.localization.georef_cli import run as georef
 from services.sim.world.config import WorldConfig
 from services.sim.world.export import ExportSummary, export_dataset
 from services.sim.world.scene import World
 from shared.geometry.surface import HeightGrid
+from shared.protocols import read_telemetry_file
 from shared.protocols.jsonl import parse_jsonl
 
 
@@ -97,3 +100,19 @@ def test_dem_is_the_world_ground(exported: ExportSummary, small_world: World) ->
     dem = HeightGrid.load_npz(Path(exported.out_dir) / "dem.npz")
     assert isinstance(small_world.ground, HeightGrid)
     assert np.array_equal(dem.heights, small_world.ground.heights)
+
+
+def test_exported_klv_reports_where_the_sensor_looks_and_georef_agrees(exported: ExportSummary) -> None:
+    d = exported.out_dir / "uav1_rgb_day"
+    samples, problems = read_telemetry_file(d / "telemetry.klv")
+    assert problems == [] and samples
+    assert all(s.frame_center is not None and s.frame_corners is not None and s.slant_range_m for s in samples)
+    meta = json.loads((exported.out_dir / "meta.json").read_text())
+    argv = [str(d / "telemetry.klv"), "--json", "--size", "1280x720", "--calibration", str(d / "calibration.json")]
+    argv += ["--dem", str(exported.out_dir / "dem.npz"), "--geoid-undulation", str(meta["geoid_undulation_m"])]
+    out, err = io.StringIO(), io.StringIO()
+    assert georef(argv, out, err) == 0, err.getvalue()
+    summary = json.loads(out.getvalue().splitlines()[-1])["summary"]
+    assert summary["georeferenced"] == len(samples)
+    assert summary["centre_fraction_of_slant_range"]["median"] < 0.01
+    assert summary["corner_fraction_of_slant_range"]["median"] < 0.01

@@ -65,6 +65,30 @@ export function cameraToNed(pose) {
   return mul(mul(ref, eulerZyx(g.yaw_deg, g.pitch_deg, g.roll_deg)), CAMERA_TO_GIMBAL);
 }
 
+/**
+ * Whether a pose says where its camera looks: a gimbal in the platform frame (or no gimbal) needs the
+ * platform attitude, which telemetry may report as unknown; an earth-referenced gimbal does not.
+ */
+export function poseIsPlaceable(pose) {
+  if (!pose || !pose.position) return false;
+  if (pose.gimbal && pose.gimbal.frame === "earth") return true;
+  return Boolean(pose.platform);
+}
+
+/**
+ * The ground footprint to draw for a camera: the sensor's own corners when its telemetry reports them
+ * (MISB ST 0601 corners, [{lat, lon}] x4: upper left, upper right, lower right, lower left), else the one
+ * computed from the pose; `source` says which. Null when neither can be had.
+ */
+export function cameraFootprint(pose, reportedCorners, hfovDeg, vfovDeg, heightM, maxRangeM = 5000) {
+  if (Array.isArray(reportedCorners) && reportedCorners.length === 4) {
+    return { corners: reportedCorners.map((c) => [c.lat, c.lon]), source: "reported" };
+  }
+  if (!poseIsPlaceable(pose)) return null;
+  const corners = footprint(pose, hfovDeg, vfovDeg, heightM, maxRangeM);
+  return corners ? { corners, source: "computed" } : null;
+}
+
 /** Vertical FOV from the horizontal one and the image aspect (pinhole). */
 export function verticalFov(hfovDeg, width, height) {
   return (2 * Math.atan(Math.tan((hfovDeg * DEG) / 2) * (height / width))) / DEG;

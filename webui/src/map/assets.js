@@ -1,7 +1,9 @@
-// Assets on the map: a heading-rotated icon per asset and each camera's ground footprint.
+// Assets on the map: a heading-rotated icon per asset and each camera's ground footprint: the corners the
+// sensor reports (MISB ST 0601) for the asset's first camera when its telemetry carries them, else the
+// footprint computed from the camera's pose (its newest frame pose, else the asset's telemetry).
 
 import L from "./leaflet.js";
-import { footprint, heightAboveGround, verticalFov } from "../core/geo.js";
+import { cameraFootprint, heightAboveGround, verticalFov } from "../core/geo.js";
 import { age } from "../core/format.js";
 
 const SVG = "http://www.w3.org/2000/svg";
@@ -108,31 +110,39 @@ export class AssetLayer {
     const names = cams.length ? cams.map((c) => c.camera) : [];
     const groundAlt = this.settings.get("groundAltM");
     const home = a.telemetry ? a.telemetry.home_alt_m : undefined;
+    const reported = a.telemetry ? a.telemetry.frame_corners : null;
     for (const name of names) {
       const info = cams.find((c) => c.camera === name);
       const pose = cameraPose(a, this.cameraPoses, name);
-      let corners = null;
+      let drawn = null;
       if (pose) {
         const state = pose.camera || {};
         const hfov = state.hfov_deg || this.settings.get("defaultHfovDeg");
         const vfov = state.vfov_deg || verticalFov(hfov, info.width, info.height);
         const h = heightAboveGround(pose.position, home, groundAlt);
-        corners = footprint(pose, hfov, vfov, h, this.settings.get("footprintMaxRangeM"));
+        const sensorCorners = name === names[0] ? reported : null;
+        drawn = cameraFootprint(pose, sensorCorners, hfov, vfov, h, this.settings.get("footprintMaxRangeM"));
       }
       let poly = e.polygons.get(name);
-      if (!corners) {
+      if (!drawn) {
         if (poly) {
           this.footprints.removeLayer(poly);
           e.polygons.delete(name);
         }
         continue;
       }
+      const className = `footprint footprint-${info.modality} footprint-${drawn.source}`;
       if (!poly) {
-        poly = L.polygon(corners, { className: `footprint footprint-${info.modality}`, interactive: false });
+        poly = L.polygon(drawn.corners, { className, interactive: false });
         poly.addTo(this.footprints);
         e.polygons.set(name, poly);
       } else {
-        poly.setLatLngs(corners);
+        poly.setLatLngs(drawn.corners);
+      }
+      const path = poly.getElement();
+      if (path) {
+        path.classList.toggle("footprint-reported", drawn.source === "reported");
+        path.classList.toggle("footprint-computed", drawn.source === "computed");
       }
     }
     for (const [name, poly] of e.polygons) {
