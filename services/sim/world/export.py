@@ -264,7 +264,6 @@ class _SequenceWriter:
                 f.write(encode_local_set(telemetry_to_local_set(self._with_footprint(s, m, n_geoid))))
         return len(samples)
 
-
     def _with_footprint(self, sample: TelemetrySample, message: Telemetry, n_geoid: float) -> Telemetry:
         """The sample with the frame centre and corners its sensor reports (ST 0601), where it sees the ground."""
         intrinsics = self.simcam.cam.spec.intrinsics(sample.zoom)
