@@ -15,7 +15,7 @@ from typing import Any
 
 from pydantic import ValidationError
 
-from shared.contracts.common import AltitudeReference, AngleFrame
+from shared.contracts.common import AltitudeReference, AngleFrame, GeoPosition
 from shared.contracts.telemetry import Telemetry, TelemetrySource
 from shared.protocols.errors import Incomplete, Problem, ProtocolError
 from shared.protocols.rotations import gimbal_in_platform, wrap_deg
@@ -159,11 +159,24 @@ def _corner_items(sample: Telemetry) -> dict[str, Any]:
     return items
 
 
-def telemetry_to_local_set(sample: Telemetry) -> UasLocalSet:
+def telemetry_to_local_set(
+    sample: Telemetry,
+    *,
+    slant_range_m: float | None = None,
+    frame_center: GeoPosition | None = None,
+) -> UasLocalSet:
     """The ST 0601 content of a sample (for the simulator), with what it reports about where the sensor looks.
 
-    The altitudes (position, frame centre) must be MSL.
+    ``slant_range_m`` and ``frame_center``, where given, replace the sample's own. The altitudes (position,
+    frame centre) must be MSL.
     """
+    if slant_range_m is not None or frame_center is not None:
+        update: dict[str, object] = {}
+        if slant_range_m is not None:
+            update["slant_range_m"] = slant_range_m
+        if frame_center is not None:
+            update["frame_center"] = frame_center
+        sample = sample.model_copy(update=update)
     frame_center = sample.frame_center
     for pos in (sample.position, frame_center):
         if pos is not None and pos.alt_ref is not AltitudeReference.MSL:
