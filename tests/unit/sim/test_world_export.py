@@ -9,7 +9,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from services.detection.datasets import load_dataset
+from evaluation.detection.datasets import load_dataset
 from services.localization.georef_cli import run as georef
 from services.sim.world.config import WorldConfig
 from services.sim.world.export import ExportSummary, export_dataset
