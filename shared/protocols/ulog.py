@@ -41,11 +41,28 @@ YAW_LOCK, YAW_IN_VEHICLE_FRAME, YAW_IN_EARTH_FRAME = 16, 32, 64
 Topic = dict[str, FloatArray]
 
 
-def _topics(log: ULog) -> dict[str, Topic]:
+QUATERNION = {"q[0]", "q[1]", "q[2]", "q[3]"}
+REQUIRED = {
+    "vehicle_global_position": {"timestamp", "lat", "lon", "alt"},
+    "vehicle_local_position": {"timestamp", "vx", "vy", "vz"},
+    "vehicle_attitude": {"timestamp"} | QUATERNION,
+    "gimbal_device_attitude_status": {"timestamp"} | QUATERNION,
+    "sensor_gps": {"timestamp"},
+    "vehicle_gps_position": {"timestamp"},
+}
+"""Fields a topic must have to be read (a log whose format lacks them has the topic left out, as damage)."""
+
+
+def _topics(log: ULog, problems: list[Problem]) -> dict[str, Topic]:
     out: dict[str, Topic] = {}
     for data in log.data_list:
-        if data.multi_id == 0:
-            out[data.name] = {k: np.asarray(v) for k, v in data.data.items()}
+        if data.multi_id != 0:
+            continue
+        missing = REQUIRED.get(data.name, set()) - data.data.keys()
+        if missing:
+            problems.append(Problem(f"{data.name} lacks {', '.join(sorted(missing))}; not read", fmt="ulog"))
+            continue
+        out[data.name] = {k: np.asarray(v) for k, v in data.data.items()}
     return out
 
 
@@ -193,9 +210,13 @@ def _read(path: str | os.PathLike[str], asset: str) -> tuple[list[Telemetry], li
     if log.dropouts:
         total = sum(d.duration for d in log.dropouts)
         problems.append(note(f"{len(log.dropouts)} logging dropouts ({total} ms in all) recorded", fmt="ulog"))
-    topics = _topics(log)
-    fixes = _fixes(topics, problems)
-    if fixes is None:
-        return [], problems
-    samples, more = assemble(asset, TelemetrySource.ULOG, "ulog", fixes, _attitude(topics), _gimbal(topics))
+    topics = _topics(log, problems)
+    try:
+        fixes = _fixes(topics, problems)
+        if fixes is None:
+            return [], problems
+        attitude, gimbal = _attitude(topics), _gimbal(topics)
+    except (KeyError, ValueError, TypeError, IndexError) as exc:  # a field of an unexpected type or shape
+        raise ProtocolError(f"unusable ULog content: {exc!r}", fmt="ulog") from exc
+    samples, more = assemble(asset, TelemetrySource.ULOG, "ulog", fixes, attitude, gimbal)
     return samples, problems + more
