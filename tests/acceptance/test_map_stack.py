@@ -77,14 +77,24 @@ def stack(tmp_path_factory: pytest.TempPathFactory) -> Iterator[Stack]:
     """``python -m services.stack`` on free ports, as a user starts it (only ports and the admin password set)."""
     port = free_port()
     env = {
-        **os.environ, "INUS_BACKEND_PORT": str(port), "INUS_BACKEND_ADMIN_PASSWORD": PASSWORD,
-        "INUS_STACK_MQTT_PORT": "0", "INUS_STACK_MONGO_PORT": "0", "INUS_INGEST_WHEP_PORT": str(free_port()),
-        "INUS_STACK_RUN_DIR": str(tmp_path_factory.mktemp("stack")), "PYTHONUNBUFFERED": "1",
-    }  # fmt: skip
+        **os.environ,
+        "INUS_BACKEND_PORT": str(port),
+        "INUS_BACKEND_ADMIN_PASSWORD": PASSWORD,
+        "INUS_STACK_MQTT_PORT": "0",
+        "INUS_STACK_MONGO_PORT": "0",
+        "INUS_INGEST_WHEP_PORT": str(free_port()),
+        "INUS_STACK_RUN_DIR": str(tmp_path_factory.mktemp("stack")),
+        "PYTHONUNBUFFERED": "1",
+    }
     process = subprocess.Popen(
-        [sys.executable, "-m", "services.stack"], cwd=ROOT, env=env, stdout=subprocess.PIPE,
-        stderr=subprocess.STDOUT, text=True, start_new_session=True,
-    )  # fmt: skip
+        [sys.executable, "-m", "services.stack"],
+        cwd=ROOT,
+        env=env,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.STDOUT,
+        text=True,
+        start_new_session=True,
+    )
     s = Stack(f"http://127.0.0.1:{port}", process)
     threading.Thread(target=_read, args=(process, s.lines), daemon=True).start()
 
