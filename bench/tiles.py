@@ -201,9 +201,7 @@ def run(quick: bool) -> dict[str, Any]:
         world_orthophoto(folder, 7)
         broker = start_dev_broker(work / "broker")
         uri, nx = start_nx(work / "nx")
-        platform = start_platform(
-            broker.host, broker.port, uri, video=None, tuning={**FAST, "server": "waitress", "basemap_dirs": [folder]}
-        )
+        platform = start_platform(broker.host, broker.port, uri, video=None, tuning={**FAST, "basemap_dirs": [folder]})
         try:
             token = platform.token("officer")
             port = platform.http.port
