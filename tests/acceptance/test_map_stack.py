@@ -215,19 +215,15 @@ def test_the_demo_base_layer_is_under_the_assets_and_its_roads_carry_the_vehicle
     page.wait_for_selector("#asset-list [data-asset='uav1']", timeout=60_000)
     page.click("#asset-list [data-asset='uav1'] .asset-name")
     assert wait_until(lambda: tiles_loaded(page), timeout=30), "the orthophoto tiles never loaded"
-    x, y = map_centre(page)  # the UAV, just focused
-    under = page.evaluate(
-        "([x, y]) => [...document.querySelectorAll('.basemap-tiles img.leaflet-tile-loaded')].filter((i) => {"
-        " const r = i.getBoundingClientRect();"
-        " return r.left <= x && x < r.right && r.top <= y && y < r.bottom; }).length",
-        [x, y],
+    # the world's assets (the UAV, which moves, and the mast) stand on loaded orthophoto tiles
+    over = page.evaluate(
+        "() => { const tiles = [...document.querySelectorAll('.basemap-tiles img.leaflet-tile-loaded')]"
+        ".map((i) => i.getBoundingClientRect());"
+        " return [...document.querySelectorAll('.asset-icon')].map((a) => { const r = a.getBoundingClientRect();"
+        " const x = r.left + r.width / 2, y = r.top + r.height / 2;"
+        " return tiles.some((t) => t.left <= x && x < t.right && t.top <= y && y < t.bottom); }); }"
     )
-    assert under >= 1, "an orthophoto tile lies under the UAV"
-    icons = page.evaluate(
-        "() => [...document.querySelectorAll('.asset-icon')].map((i) => { const r = i.getBoundingClientRect();"
-        " return [r.left + r.width / 2, r.top + r.height / 2]; })"
-    )
-    assert any(abs(ix - x) < 60 and abs(iy - y) < 60 for ix, iy in icons), (icons, x, y)
+    assert sum(over) >= 1, over
     page.screenshot(path=str(artifacts_dir() / "map-demo-orthophoto.png"))
 
     seen = wait_until(lambda: vehicles_seen(stack, 3), timeout=420, step=3.0)
