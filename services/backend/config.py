@@ -107,6 +107,16 @@ class BackendSettings(PlatformSettings):
         default=64, ge=0, le=10_000, title="Frames kept to cut event snapshots from (0: no snapshots, no frames read)"
     )
     event_sweep_s: float = Field(default=0.5, gt=0, le=60, title="How often events unseen are looked for (s)")
+    alert_hysteresis_m: float = Field(
+        default=3.0, ge=0, le=1000, title="An object enters (leaves) a zone this far inside (outside) its boundary (m)"
+    )
+    alert_presence_memory_s: float = Field(
+        default=60.0, gt=0, le=86_400, title="An object's zones are remembered this long unseen (s)"
+    )
+    alert_rule_max: int = Field(default=20, ge=1, le=100_000, title="Alerts a rule raises per window at most")
+    alert_rule_window_s: float = Field(
+        default=60.0, ge=0, le=86_400, title="Window of the per-rule limit; the rest are grouped (0: no limit, s)"
+    )
 
     @field_validator("retention_s")
     @classmethod

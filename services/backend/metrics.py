@@ -49,3 +49,9 @@ class Metrics:
         )
         self.stream_clients = Gauge("inus_backend_stream_clients", "Connected live-stream clients", registry=r)
         self.commands = Counter("inus_backend_commands", "Commands issued, per kind", ["kind"], registry=r)
+        self.untracked_fixes = Gauge(
+            "inus_backend_untracked_fixes", "Fixes of no confirmed track, left out of the objects", registry=r
+        )
+        self.alerts_grouped = Gauge(
+            "inus_backend_alerts_grouped", "Alerts held back by a rule's rate limit and grouped", registry=r
+        )

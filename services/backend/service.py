@@ -55,9 +55,15 @@ class Backend:
                 update_interval_s=settings.event_update_interval_s,
                 trajectory_interval_s=settings.event_trajectory_interval_s,
                 trajectory_max=settings.event_trajectory_max,
+                hysteresis_m=settings.alert_hysteresis_m,
+                presence_memory_s=settings.alert_presence_memory_s,
+                rule_max_alerts=settings.alert_rule_max,
+                rule_window_s=settings.alert_rule_window_s,
             ),
             self.zone_cache.get,
         )
+        self.metrics.untracked_fixes.set_function(lambda: self.lifecycle.untracked)
+        self.metrics.alerts_grouped.set_function(lambda: self.lifecycle.limiter.held)
         self.ingest = Ingest(
             self.store.db,
             self.metrics,

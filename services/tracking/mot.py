@@ -17,6 +17,7 @@ import numpy as np
 from pydantic import BaseModel, ConfigDict, Field
 from scipy.optimize import linear_sum_assignment
 
+from services.tracking import identity
 from services.tracking.boxes import Box, Detection, iou_matrix
 from services.tracking.egomotion import EgoMotion, EgoMotionConfig
 from services.tracking.kalman import BoxKalman
@@ -38,7 +39,9 @@ class MotConfig(BaseModel):
     match_buffer: float = Field(default=0.3, ge=0, le=2, title="Boxes grown by this share of their size to match")
     fuse_score: bool = Field(default=True, title="Weigh first-pass IoU by the detection score")
     same_label: bool = Field(default=True, title="Only associate detections of the track's label")
-    confirm_hits: int = Field(default=2, ge=1, title="Matched frames before a track gets an id")
+    confirm_hits: int = Field(
+        default=2, ge=1, title="Minimum age: matched frames before a track is confirmed (gets an id, becomes an object)"
+    )
     max_lost_frames: int = Field(default=30, ge=0, title="Frames a lost track is kept for re-finding")
     position_noise: float = Field(default=0.05, gt=0, title="Kalman position noise, in box sizes")
     velocity_noise: float = Field(default=0.00625, gt=0, title="Kalman velocity noise, in box sizes per frame")
@@ -197,19 +200,29 @@ def _grow(boxes: np.ndarray, share: float) -> np.ndarray:
 
 
 class MultiObjectTracking:
-    """One :class:`ByteTracker` per camera: the state is per camera, so cameras can be spread over instances."""
+    """One :class:`ByteTracker` per camera: the state is per camera, so cameras can be spread over instances.
+
+    Each camera's tracker names its confirmed tracks with the camera's scope and an epoch of its own start
+    (:mod:`services.tracking.identity`), so no other camera, restart or instance gives out the same id.
+    """
 
     def __init__(self, config: MotConfig | None = None) -> None:
         self.config = config or MotConfig()
-        self._cameras: dict[str, ByteTracker] = {}
+        self._cameras: dict[str, tuple[ByteTracker, str]] = {}
 
-    def update(self, camera: str, detections: Sequence[Detection], image: np.ndarray | None = None) -> list[int | None]:
-        """Track ids for one frame's detections of ``camera``."""
-        tracker = self._cameras.get(camera)
-        if tracker is None:
-            tracker = self._cameras[camera] = ByteTracker(self.config)
-        return tracker.update(detections, image)
+    def update(self, camera: str, detections: Sequence[Detection], image: np.ndarray | None = None) -> list[str | None]:
+        """Track ids for one frame's detections of ``camera`` (``asset/camera``); None while unconfirmed."""
+        entry = self._cameras.get(camera)
+        if entry is None:
+            asset, _, name = camera.partition("/")
+            entry = self._cameras[camera] = (
+                ByteTracker(self.config),
+                identity.scope(asset, name, identity.new_epoch()),
+            )
+            logger.info("%s: multi-object track ids %s-m<n>", camera, entry[1])
+        tracker, prefix = entry
+        return [None if n is None else identity.track_id(prefix, n) for n in tracker.update(detections, image)]
 
     def forget(self, camera: str) -> None:
-        """Drop a camera's tracks (it went offline or moved to another instance)."""
+        """Drop a camera's tracks (it went offline or moved to another instance); its next ids get a new epoch."""
         self._cameras.pop(camera, None)

@@ -66,6 +66,8 @@ class TrackingService:
     def handle_detections(self, message: Detections) -> Outbox:
         """Give a frame's detections their multi-object track ids, and offer them to lost single tracks.
 
+        Only detections of confirmed tracks are published (``tracked``); the others make no object.
+
         Detections of a frame captured no later than the last one the camera's tracks have seen (a copy sent
         again, or a frame overtaken by a later one from another detection worker) are counted and left: a
         tracker stepped back in time would move every track the wrong way.
@@ -87,19 +89,26 @@ class TrackingService:
             self._latest_capture[camera] = ref.capture_time
             frame = self._frames.get(camera, {}).get(ref.seq)
             ids = self.mot.update(camera, found, _pixels(frame))
-            out = [self._tracked(message, ids)] if message.detections else []
+            out = self._tracked(message, ids)
             if found:
                 out += [self._message(u) for u in self.single.reacquire(camera, ref.seq, found)]
             return out
 
-    def _tracked(self, message: Detections, ids: list[int | None]) -> tuple[str, Message]:
-        """The detections again with their track ids (``m<id>``; None while a track is unconfirmed)."""
+    def _tracked(self, message: Detections, ids: list[str | None]) -> Outbox:
+        """The frame's confirmed detections with their track ids; none while every track is unconfirmed.
+
+        A detection whose track is not confirmed yet (younger than ``mot.confirm_hits`` frames) is left
+        out: it has no stable id, so downstream it would become an object of one frame.
+        """
         detections = [
-            d.model_copy(update={"track_id": None if track is None else f"m{track}"})
+            d.model_copy(update={"track_id": track})
             for d, track in zip(message.detections, ids, strict=True)
+            if track is not None
         ]
+        if not detections:
+            return []
         tracked = message.model_copy(update={"id": f"{message.id}:mot", "detections": detections})
-        return topics.tracked(message.frame.asset, message.frame.camera), tracked
+        return [(topics.tracked(message.frame.asset, message.frame.camera), tracked)]
 
     def handle_start(self, command: TrackStartCommand) -> Outbox:
         """Start a track, answering with an accepted or rejected acknowledgement."""

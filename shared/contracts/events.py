@@ -96,5 +96,8 @@ class Alert(Message):
     asset: str | None = Field(default=None, max_length=64, title="Asset it concerns")
     label: ObjectClass | None = Field(default=None, title="Class of the object")
     position: GeoPosition | None = Field(default=None, title="Where it happened")
+    repeats: int = Field(
+        default=0, ge=0, title="Alerts of the same rule held back by its rate limit and grouped into this one"
+    )
     acknowledged_by: str | None = Field(default=None, max_length=64, title="Officer who acknowledged it")
     acknowledged_at: AwareDatetime | None = Field(default=None, title="When it was acknowledged (UTC)")

@@ -113,14 +113,22 @@ EXAMPLES: dict[TopicKind, Message] = {
         **_ids("detections"),
         frame=FRAME,
         detector="inus-rgb",
-        detections=[Detection(box=BOX, label=ObjectClass.PERSON, class_name="person", score=0.91, track_id="t17")],
+        detections=[
+            Detection(
+                box=BOX, label=ObjectClass.PERSON, class_name="person", score=0.91, track_id="uav1.rgb.tq3k8w1f2a-m17"
+            )
+        ],
         inference_ms=21.5,
     ),
     TopicKind.TRACKED: Detections(
         **_ids("tracked"),
         frame=FRAME,
         detector="inus-rgb",
-        detections=[Detection(box=BOX, label=ObjectClass.PERSON, class_name="person", score=0.91, track_id="t17")],
+        detections=[
+            Detection(
+                box=BOX, label=ObjectClass.PERSON, class_name="person", score=0.91, track_id="uav1.rgb.tq3k8w1f2a-m17"
+            )
+        ],
         inference_ms=21.5,
     ),
     TopicKind.TRACKS: TrackUpdate(
@@ -137,7 +145,7 @@ EXAMPLES: dict[TopicKind, Message] = {
     TopicKind.LOCALIZED: LocalizedObject(
         **_ids("localized"),
         source=FixSource.DETECTION,
-        object_id="t17",
+        object_id="uav1.rgb.tq3k8w1f2a-m17",
         tracked=True,
         asset=ASSET,
         camera=CAMERA,
@@ -199,7 +207,7 @@ EXAMPLES: dict[TopicKind, Message] = {
         **_ids("object-event"),
         event_id="5f0c2a9e41d84b7c9a3e2d1f6b8c7a90",
         phase=EventPhase.UPDATE,
-        object_id="t17",
+        object_id="uav1.rgb.tq3k8w1f2a-m17",
         asset=ASSET,
         camera=CAMERA,
         label=ObjectClass.PERSON,

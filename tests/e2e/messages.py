@@ -78,10 +78,11 @@ def fix(
     speed: float | None = None,
     heading: float | None = None,
 ) -> LocalizedObject:
-    """A localized detection with a 6 m x 3 m error ellipse."""
+    """A localized detection of a multi-object track (``object_id``) with a 6 m x 3 m error ellipse."""
     return LocalizedObject(
         source=FixSource.DETECTION,
         object_id=object_id,
+        tracked=True,
         asset=asset,
         camera=camera,
         frame_seq=seq,

@@ -8,11 +8,13 @@ import time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 
+from services.backend.lifecycle.presence import Presence
+from services.backend.lifecycle.ratelimit import RuleLimiter
 from services.backend.lifecycle.rules import ZoneRule, alert_id, evaluate
 from services.backend.lifecycle.state import EventState
 from shared.contracts.assets import AssetStatus, Availability, StreamState
 from shared.contracts.events import Alert, AlertKind, EventPhase, ObjectEvent, Severity
-from shared.contracts.localization import LocalizedObject
+from shared.contracts.localization import FixSource, LocalizedObject
 
 logger = logging.getLogger(__name__)
 
@@ -28,6 +30,10 @@ class LifecycleSettings:
     update_interval_s: float = 1.0
     trajectory_interval_s: float = 1.0
     trajectory_max: int = 600
+    hysteresis_m: float = 3.0
+    presence_memory_s: float = 60.0
+    rule_max_alerts: int = 20
+    rule_window_s: float = 60.0
 
 
 @dataclass
@@ -46,7 +52,12 @@ class Outcome:
 
 
 class Lifecycle:
-    """Groups localized fixes into one event per (asset, camera, track id) and raises alerts; thread-safe."""
+    """Groups localized fixes into one event per (asset, camera, track id) and raises alerts; thread-safe.
+
+    Only fixes of tracks make objects: a fix of a detection no tracker confirmed (no stable id) is counted
+    in ``untracked`` and left. Alerts pass the presence table (one per object, zone and stay, with boundary
+    hysteresis) and the per-rule rate limit (repeats grouped).
+    """
 
     def __init__(
         self,
@@ -63,10 +74,17 @@ class Lifecycle:
         self._dirty: dict[str, EventState] = {}
         self._ended: list[ObjectEvent] = []
         self._alerts: list[Alert] = []
+        self.presence = Presence(settings.hysteresis_m, settings.presence_memory_s)
+        self.limiter = RuleLimiter(settings.rule_max_alerts, settings.rule_window_s)
+        self.untracked = 0
         self._lock = threading.Lock()
 
     def observe(self, fix: LocalizedObject) -> None:
-        """Absorb one fix: a new event, or an update of the object's running one."""
+        """Absorb one fix of a track: a new event, or an update of the object's running one."""
+        if not fix.tracked and fix.source is not FixSource.TRACK:
+            with self._lock:
+                self.untracked += 1
+            return
         key = (fix.asset, fix.camera, fix.object_id)
         wall = self.clock()
         zones = self.zones()
@@ -86,11 +104,13 @@ class Lifecycle:
                     trajectory_interval_s=self.settings.trajectory_interval_s,
                     trajectory_max=self.settings.trajectory_max,
                 )
-            self._alerts += evaluate(state, zones)
+            self._alerts += self.limiter.admit(evaluate(state, zones, self.presence, wall), wall)
             self._dirty[state.event_id] = state
 
     def asset_status(self, status: AssetStatus) -> None:
         """An asset that was online and reports offline raises an alert; so does a stream that stops."""
+        raised: list[Alert] = []
+        wall = self.clock()
         with self._lock:
             before = self.assets.get(status.asset)
             self.assets[status.asset] = status.state
@@ -100,7 +120,7 @@ class Lifecycle:
                 self.streams[key] = camera.stream
                 if camera.stream in STOPPED and was is not None and was not in STOPPED:
                     detail = f": {camera.detail}" if camera.detail else ""
-                    self._alerts.append(
+                    raised.append(
                         Alert(
                             id=alert_id(AlertKind.STREAM_STALLED, status.asset, camera.camera, status.id),
                             kind=AlertKind.STREAM_STALLED,
@@ -112,7 +132,7 @@ class Lifecycle:
                     )
             if before is Availability.ONLINE and status.state is Availability.OFFLINE:
                 reason = f": {status.reason}" if status.reason else ""
-                self._alerts.append(
+                raised.append(
                     Alert(
                         id=alert_id(AlertKind.ASSET_OFFLINE, status.asset, status.id),
                         kind=AlertKind.ASSET_OFFLINE,
@@ -122,14 +142,18 @@ class Lifecycle:
                         asset=status.asset,
                     )
                 )
+            self._alerts += self.limiter.admit(raised, wall)
 
     def expire(self) -> None:
-        """End every event unseen for longer than the configured time (by the wall clock)."""
+        """End every event unseen for too long, raise the rate limit's closed groups, forget old presences."""
         now = self.clock()
+        zone_ids = {z.zone_id for z in self.zones()}
         with self._lock:
             for key, state in list(self.active.items()):
                 if now - state.seen_wall > self.settings.end_after_s:
                     self._end(key, state)
+            self._alerts += self.limiter.flush(now)
+            self.presence.prune(now, zone_ids)
 
     def _end(self, key: Key, state: EventState) -> None:
         del self.active[key]

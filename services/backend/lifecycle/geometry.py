@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import itertools
+import math
 from collections.abc import Sequence
 
 Ring = Sequence[Sequence[float]]
@@ -42,3 +44,27 @@ def valid_ring(ring: Ring) -> str | None:
     if area2 == 0:
         return "a ring must enclose an area"
     return None
+
+
+M_PER_DEG = 111_195.0
+"""Metres per degree of latitude (spherical earth; zones are small)."""
+
+
+def boundary_distance_m(lon: float, lat: float, rings: Sequence[Ring]) -> float:
+    """Distance (m) from (lon, lat) to the nearest edge of the polygon: positive inside, negative outside."""
+    kx = M_PER_DEG * math.cos(math.radians(lat))
+    nearest = math.inf
+    for ring in rings:
+        for a, b in itertools.pairwise(ring):
+            ax, ay = (a[0] - lon) * kx, (a[1] - lat) * M_PER_DEG
+            bx, by = (b[0] - lon) * kx, (b[1] - lat) * M_PER_DEG
+            nearest = min(nearest, _to_segment(ax, ay, bx, by))
+    return nearest if in_polygon(lon, lat, rings) else -nearest
+
+
+def _to_segment(ax: float, ay: float, bx: float, by: float) -> float:
+    """Distance from the origin to the segment a-b."""
+    dx, dy = bx - ax, by - ay
+    length2 = dx * dx + dy * dy
+    t = 0.0 if length2 == 0 else max(0.0, min(1.0, -(ax * dx + ay * dy) / length2))
+    return math.hypot(ax + t * dx, ay + t * dy)

@@ -7,14 +7,15 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Any
 
-from services.backend.lifecycle.geometry import Ring, in_polygon
+from services.backend.lifecycle.geometry import Ring
+from services.backend.lifecycle.presence import Presence, Stay
 from services.backend.lifecycle.state import EventState
 from shared.contracts.common import ObjectClass
 from shared.contracts.events import Alert, AlertKind, Severity
 
 
 def alert_id(kind: AlertKind, *parts: str) -> str:
-    """A deterministic alert id: one cause (kind, event, zone) raises one alert, even when replayed."""
+    """A deterministic alert id: one cause (kind, object, zone, stay) raises one alert, even when replayed."""
     text = "/".join((kind.value, *parts))
     return hashlib.sha1(text.encode(), usedforsecurity=False).hexdigest()[:32]
 
@@ -50,44 +51,44 @@ class ZoneRule:
         """Whether the zone alerts on this class (no classes: every class)."""
         return not self.classes or label in self.classes
 
-    def contains(self, lon: float, lat: float) -> bool:
-        """Whether the position is inside the zone."""
-        return in_polygon(lon, lat, self.rings)
 
+def evaluate(state: EventState, zones: Sequence[ZoneRule], presence: Presence, wall: float) -> list[Alert]:
+    """Update which zones the object is in and return the alerts its newest fix raises (each once per stay).
 
-def evaluate(state: EventState, zones: Sequence[ZoneRule]) -> list[Alert]:
-    """Update which zones the event is in and return the alerts its newest fix raises (each cause once)."""
+    A stay is one entry until the exit (with the presence table's hysteresis): an object raises one
+    ``zone_entry`` per zone until it leaves, and its loitering and speeding alerts once per stay.
+    """
     fix = state.last
     now = fix.capture_time
+    key = (fix.asset, fix.camera, fix.object_id)
     raised: list[Alert] = []
     label = state.label
     for zone in zones:
-        if not zone.contains(fix.position.lon, fix.position.lat):
-            state.zones.pop(zone.zone_id, None)
+        stay = presence.update(key, zone.zone_id, zone.rings, fix.position.lon, fix.position.lat, now, wall)
+        if stay is None or not zone.watches(label):
             continue
-        entered = state.zones.setdefault(zone.zone_id, now)
-        if not zone.watches(label):
-            continue
-        what = f"{label.value} {state.last.object_id}"
+        what = f"{label.value} {fix.object_id}"
         if zone.on_entry:
-            raised += _once(state, zone, AlertKind.ZONE_ENTRY, f"{what} entered zone {zone.name}")
-        if zone.dwell_s is not None and (now - entered).total_seconds() >= zone.dwell_s:
-            raised += _once(state, zone, AlertKind.LOITERING, f"{what} in zone {zone.name} for {zone.dwell_s:g} s")
+            raised += _once(state, stay, zone, AlertKind.ZONE_ENTRY, f"{what} entered zone {zone.name}")
+        if zone.dwell_s is not None and (now - stay.entered).total_seconds() >= zone.dwell_s:
+            text = f"{what} in zone {zone.name} for {zone.dwell_s:g} s"
+            raised += _once(state, stay, zone, AlertKind.LOITERING, text)
         if zone.max_speed_mps is not None and state.speed_mps is not None and state.speed_mps > zone.max_speed_mps:
             text = f"{what} at {state.speed_mps:.1f} m/s in zone {zone.name} (limit {zone.max_speed_mps:g})"
-            raised += _once(state, zone, AlertKind.SPEEDING, text)
+            raised += _once(state, stay, zone, AlertKind.SPEEDING, text)
+    state.zones = presence.inside(key)
     return raised
 
 
-def _once(state: EventState, zone: ZoneRule, kind: AlertKind, text: str) -> list[Alert]:
-    key = (kind.value, zone.zone_id)
-    if key in state.alerted:
+def _once(state: EventState, stay: Stay, zone: ZoneRule, kind: AlertKind, text: str) -> list[Alert]:
+    """The alert of ``kind`` for this stay, unless the stay raised it already."""
+    if kind.value in stay.alerted:
         return []
-    state.alerted.add(key)
+    stay.alerted.add(kind.value)
     fix = state.last
     return [
         Alert(
-            id=alert_id(kind, state.event_id, zone.zone_id),
+            id=alert_id(kind, fix.asset, fix.camera, fix.object_id, zone.zone_id, stay.entered.isoformat()),
             kind=kind,
             severity=zone.severity,
             message=text[:500],

@@ -38,9 +38,8 @@ class EventState:
     trajectory: list[TrajectoryPoint] = field(default_factory=list)
     speed_mps: float | None = None
     heading_deg: float | None = None
-    zones: dict[str, datetime] = field(default_factory=dict)
-    """Zones the object is inside now, with the capture time it entered each."""
-    alerted: set[tuple[str, str]] = field(default_factory=set)
+    zones: list[str] = field(default_factory=list)
+    """Zones the object is inside now."""
     published_wall: float = float("-inf")
     announced: bool = False
     best_fix: LocalizedObject | None = None
@@ -132,5 +131,5 @@ class EventState:
             speed_mps=self.speed_mps,
             heading_deg=heading,
             trajectory=list(self.trajectory),
-            zones=sorted(self.zones),
+            zones=list(self.zones),
         )

@@ -33,7 +33,7 @@ def test_running_event_is_a_well_formed_cot_event() -> None:
     assert cot.hae == pytest.approx(EVENT.position.alt_m, abs=0.05)
     assert cot.ce == pytest.approx(EVENT.ce90_m, abs=0.05) and cot.le == pytest.approx(EVENT.le90_m, abs=0.05)
     assert cot.speed == pytest.approx(1.4) and cot.course == pytest.approx(212.0)
-    assert cot.video_url == VIDEO and cot.callsign == "person t17"
+    assert cot.video_url == VIDEO and cot.callsign == "person uav1.rgb.tq3k8w1f2a-m17"
 
 
 @pytest.mark.parametrize("label", list(ObjectClass))

@@ -21,7 +21,7 @@ SETTINGS = EventsSettings(track_stale_s=8)
 
 def test_track_fix_is_a_cot_event_at_the_fix_with_its_errors_and_motion() -> None:
     cot = parse_cot(to_xml(track_cot(FIX, SETTINGS, "http://v.example/whep/uav1/rgb").cot))
-    assert cot.uid == "INUS-track-uav1-rgb-detection-t17" and cot.type == "a-u-G-U-C-I"
+    assert cot.uid == "INUS-track-uav1-rgb-detection-uav1.rgb.tq3k8w1f2a-m17" and cot.type == "a-u-G-U-C-I"
     assert cot.lat == pytest.approx(FIX.position.lat, abs=1e-7) and cot.lon == pytest.approx(FIX.position.lon, abs=1e-7)
     assert cot.ce == pytest.approx(FIX.uncertainty.ce90_m, abs=0.05)
     assert cot.le == pytest.approx(FIX.uncertainty.le90_m, abs=0.05)

@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 
 from evaluation.tracking import synthetic
+from services.tracking import identity
 from services.tracking.boxes import Detection
 from services.tracking.egomotion import EgoMotion, EgoMotionConfig
 from services.tracking.kalman import BoxKalman
@@ -121,11 +122,29 @@ def test_detections_of_another_label_do_not_take_over_a_track() -> None:
     assert vehicle is not None and person is not None and person != vehicle
 
 
-def test_cameras_have_their_own_tracks() -> None:
+def test_cameras_have_their_own_tracks_and_ids() -> None:
     mot = MultiObjectTracking(MotConfig(confirm_hits=1, ego_motion=EgoMotionConfig(enabled=False)))
     det = Detection((50.0, 50.0, 20.0, 20.0), "vehicle", 0.9)
-    assert mot.update("a", [det]) == [1]
-    assert mot.update("b", [det]) == [1]
-    assert mot.update("a", [Detection((150.0, 50.0, 20.0, 20.0), "vehicle", 0.9), det]) == [2, 1]
-    mot.forget("a")
-    assert mot.update("a", [det]) == [1]
+    [a1] = mot.update("uav1/rgb", [det])
+    [b1] = mot.update("mast1/rgb", [det])
+    assert a1 is not None and b1 is not None and a1.startswith("uav1.rgb.") and b1.startswith("mast1.rgb.")
+    assert a1.endswith("-m1") and b1.endswith("-m1") and a1 != b1
+    a2, again = mot.update("uav1/rgb", [Detection((150.0, 50.0, 20.0, 20.0), "vehicle", 0.9), det])
+    assert again == a1 and a2 == a1[: -len("1")] + "2"
+    mot.forget("uav1/rgb")
+    [after] = mot.update("uav1/rgb", [det])
+    assert after is not None and after.endswith("-m1") and after != a1  # a new epoch
+
+
+def test_long_names_give_hashed_scopes_within_the_id_length() -> None:
+    long_asset, long_camera = "a" * 64, "c" * 64
+    prefix = identity.scope(long_asset, long_camera, identity.new_epoch())
+    other = identity.scope(long_asset, "d" * 64, identity.new_epoch())
+    assert len(identity.track_id(prefix, 10**9)) <= identity.MAX_ID
+    assert prefix.split(".")[0] != other.split(".")[0]
+    assert identity.scope("uav1", "rgb", "abc") == "uav1.rgb.abc"
+
+
+def test_epochs_carry_the_start_second_and_differ_within_it() -> None:
+    epochs = {identity.new_epoch(1_790_000_000.5) for _ in range(20)}
+    assert len(epochs) == 20 and all(int(e[:-4], 36) == 1_790_000_000 for e in epochs)

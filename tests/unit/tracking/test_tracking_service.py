@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import re
 from collections.abc import Callable
 from datetime import UTC, datetime, timedelta
 from typing import cast
@@ -102,35 +103,59 @@ def test_lost_track_is_reacquired_from_published_detections() -> None:
         detector="test",
         detections=[Detection(box=_bbox(7), label=ObjectClass.VEHICLE, score=0.9)],
     )
-    (tracked_topic, tracked), (_, update) = service.handle_detections(seen)
-    assert tracked_topic == topics.tracked("uav1", "rgb") and isinstance(tracked, Detections)
+    [(_, update)] = service.handle_detections(seen)  # the detection's own MOT track is not confirmed yet
     assert isinstance(update, TrackUpdate) and update.state is TrackState.REACQUIRED
+
+
+def _two(t: int, camera: str = "rgb", asset: str = "uav1") -> Detections:
+    ref = FrameRef(asset=asset, camera=camera, seq=t, capture_time=datetime.now(UTC), width=160, height=120)
+    return Detections(
+        frame=ref,
+        detector="test",
+        detections=[
+            Detection(box=_bbox(t), label=ObjectClass.VEHICLE, score=0.9),
+            Detection(box=BBox(x1=120, y1=10, x2=140, y2=30), label=ObjectClass.PERSON, score=0.8),
+        ],
+    )
 
 
 def test_detections_get_track_ids_that_stay_the_same_while_in_view() -> None:
     service = TrackingService(TrackingSettings())
+    assert service.handle_detections(_two(0)) == []  # unconfirmed: no id, nothing published
     ids = []
-    for t in range(6):
-        ref = FrameRef(asset="uav1", camera="rgb", seq=t, capture_time=datetime.now(UTC), width=160, height=120)
-        message = Detections(
-            frame=ref,
-            detector="test",
-            detections=[
-                Detection(box=_bbox(t), label=ObjectClass.VEHICLE, score=0.9),
-                Detection(box=BBox(x1=120, y1=10, x2=140, y2=30), label=ObjectClass.PERSON, score=0.8),
-            ],
-        )
+    for t in range(1, 6):
+        message = _two(t)
         [(topic, tracked)] = service.handle_detections(message)
         assert topic == topics.tracked("uav1", "rgb") and isinstance(tracked, Detections)
         assert tracked.id == f"{message.id}:mot" and len(tracked.detections) == 2
         ids.append([d.track_id for d in tracked.detections])
-    confirmed = ids[2:]
-    assert all(row == confirmed[0] for row in confirmed) and None not in confirmed[0]
-    assert confirmed[0][0] != confirmed[0][1]
+    assert all(row == ids[0] for row in ids) and None not in ids[0] and ids[0][0] != ids[0][1]
+    assert all(i is not None and re.fullmatch(r"uav1\.rgb\.[0-9a-z]{10}-m[12]", i) for i in ids[0])
+
+
+@pytest.mark.parametrize("confirm_hits", [1, 3, 5])
+def test_a_detection_is_published_only_once_its_track_is_as_old_as_configured(confirm_hits: int) -> None:
+    service = TrackingService(TrackingSettings(mot={"confirm_hits": confirm_hits}))
+    published = [service.handle_detections(_two(t)) for t in range(6)]
+    assert [bool(p) for p in published] == [t + 1 >= confirm_hits for t in range(6)]
+
+
+def test_track_ids_differ_between_cameras_assets_restarts_and_instances() -> None:
+    def first_ids(service: TrackingService, asset: str, camera: str) -> set[str | None]:
+        for t in range(3):
+            out = service.handle_detections(_two(t, camera=camera, asset=asset))
+        [(_, tracked)] = out
+        assert isinstance(tracked, Detections)
+        return {d.track_id for d in tracked.detections}
+
+    services = [TrackingService(TrackingSettings(instance=str(i))) for i in range(3)]  # restarts or workers
+    seen = [first_ids(s, a, c) for s in services for a, c in [("uav1", "rgb"), ("mast1", "rgb"), ("uav1", "ir")]]
+    every = [i for ids in seen for i in ids]
+    assert None not in every and len(set(every)) == len(every) == 18
 
 
 def test_detections_of_an_earlier_frame_than_the_last_are_left() -> None:
-    service = TrackingService(TrackingSettings())
+    service = TrackingService(TrackingSettings(mot={"confirm_hits": 1}))  # each accepted frame publishes
     t0 = datetime(2026, 1, 1, tzinfo=UTC)
 
     def detections(seq: int, seconds: float) -> Detections:

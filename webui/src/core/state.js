@@ -72,8 +72,13 @@ export class State extends Emitter {
     if (notify) this.emit("asset", a);
   }
 
-  /** A LocalizedObject: one entry per object id, moved to the newest end, with its trajectory. */
+  /**
+   * A LocalizedObject: one entry per object id (unique across cameras, assets and tracker restarts), moved
+   * to the newest end, with its trajectory. A fix of no track (a detection no tracker confirmed) is no
+   * object: it is left, and null returned.
+   */
   applyLocalized(fix) {
+    if (!fix.tracked && fix.source !== "track") return null;
     const key = fix.object_id;
     const t = ms(fix.capture_time);
     let o = this.objects.get(key);
