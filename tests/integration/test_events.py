@@ -2,6 +2,9 @@
 
 from __future__ import annotations
 
+import itertools
+import math
+import random
 import threading
 import time
 import uuid
@@ -214,6 +217,50 @@ def test_person_walking_into_a_zone_raises_one_alert_an_officer_acknowledges(env
     assert not [a for a in env.call("GET", "/api/v1/alerts?open=true").json["items"] if a["id"] == alert_id]
     assert wait_until(lambda: [a for a in env.seen(Alert) if a.id == alert_id and a.acknowledged_by == "officer1"])
     assert len([a for a in env.seen(Alert) if a.zone_id == zone_id and a.acknowledged_by is None]) == 1
+
+
+def test_one_object_walking_along_a_zone_boundary_raises_one_entry(env: Env) -> None:
+    west, south = 23.6500, 37.9500
+    fence = [
+        [[west, south], [west + 0.002, south], [west + 0.002, south + 0.002], [west, south + 0.002], [west, south]]
+    ]
+    body = {"name": "fence", "geometry": {"type": "Polygon", "coordinates": fence}, "classes": ["person"]}
+    made = env.call("POST", "/api/v1/zones", "officer", body)
+    assert made.status_code == 201, made.json
+    zone_id = made.json["id"]
+    m_lon = 1 / (111_195.0 * math.cos(math.radians(south)))
+    rng = random.Random(11)
+    camera, object_id = "evfence", f"uav1.evfence.{uuid.uuid4().hex[:10]}-m1"
+    walk = []
+    for i in range(150):  # north along the west edge, 1 m inside it, with 1 m of localization noise
+        f = fix(i, camera, object_id)
+        east_m = 1.0 + rng.gauss(0.0, 1.0)
+        position = GeoPosition(lat=south + 2e-4 + i * 1e-5, lon=west + east_m * m_lon, alt_m=30.0)
+        walk.append(f.model_copy(update={"position": position}))
+    crossings = sum((a.position.lon >= west) != (b.position.lon >= west) for a, b in itertools.pairwise(walk))
+    assert crossings > 10  # the raw fixes flap across the boundary
+    publish_all(env, walk)
+    assert wait_until(lambda: [o for o in objects(env, camera) if o["fixes"] == 150])
+    stored = [a for a in env.call("GET", "/api/v1/alerts?limit=100").json["items"] if a["zone_id"] == zone_id]
+    assert [a["kind"] for a in stored] == ["zone_entry"]
+    assert wait_until(lambda: [a for a in env.seen(Alert) if a.zone_id == zone_id])
+    time.sleep(0.5)
+    assert len([a for a in env.seen(Alert) if a.zone_id == zone_id]) == 1
+
+
+def test_detections_of_no_confirmed_track_make_no_object(env: Env) -> None:
+    camera = "evuntracked"
+    untracked = [
+        fix(i, camera, f"{uuid.uuid4().hex}:mot:0").model_copy(update={"source": FixSource.DETECTION, "tracked": False})
+        for i in range(5)
+    ]
+    confirmed = fix(10, camera, f"uav1.{camera}.{uuid.uuid4().hex[:10]}-m1")
+    publish_all(env, [*untracked, confirmed])
+    assert wait_until(lambda: objects(env, camera))
+    time.sleep(0.3)
+    assert [o["object_id"] for o in objects(env, camera)] == [confirmed.object_id]
+    fixes = env.call("GET", f"/api/v1/events?camera={camera}").json["items"]
+    assert len(fixes) == 6  # the fixes themselves are stored
 
 
 def test_zone_edits_are_validated_audited_and_streamed(env: Env) -> None:
