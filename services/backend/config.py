@@ -27,6 +27,7 @@ DEFAULT_RETENTION_S: dict[str, int] = {
     "command_log": 365 * DAY_S,
     "dead_letters": 7 * DAY_S,
     "object_events": 30 * DAY_S,
+    "object_log": 7 * DAY_S,
     "snapshots": 30 * DAY_S,
     "alerts": 365 * DAY_S,
     "alert_log": 365 * DAY_S,

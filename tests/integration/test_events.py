@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import itertools
+import json
 import math
 import random
 import threading
@@ -171,6 +172,7 @@ def objects(env: Env, camera: str) -> list[dict[str, Any]]:
 
 def test_object_seen_30_s_at_5_fps_is_one_event_with_a_trajectory(env: Env) -> None:
     camera, object_id = "ev30", f"t-{uuid.uuid4().hex[:6]}"
+    after = env.backend.hub.head
     publish_all(env, [fix(i, camera, object_id) for i in range(150)])
     ended = wait_until(lambda: [o for o in objects(env, camera) if o["phase"] == "end"])
     assert len(objects(env, camera)) == 1 and len(ended) == 1
@@ -187,6 +189,8 @@ def test_object_seen_30_s_at_5_fps_is_one_event_with_a_trajectory(env: Env) -> N
     assert {m.event_id for m in lifecycle} == {event.event_id}
     assert lifecycle[0].phase is EventPhase.NEW and lifecycle[-1].phase is EventPhase.END
     assert len(lifecycle) < 30  # new, rate-limited updates, end: not one message per fix
+    live = [json.loads(e) for e in streamed(env, after, "objects", object_id, len(lifecycle))]
+    assert [(e["phase"], e["fixes"]) for e in live] == [(m.phase.value, m.fixes) for m in lifecycle]
 
 
 def test_person_walking_into_a_zone_raises_one_alert_an_officer_acknowledges(env: Env) -> None:

@@ -147,6 +147,7 @@ async function main() {
   const overlay = ({ frame }, { key, captureMs, item }) => player.addBox(frame.asset, frame.camera, key, captureMs, item);
   routeEntries(stream, {
     localized: (d) => state.applyLocalized(d),
+    objects: (d) => state.applyObjectEvent(d),
     assets: (d) => state.applyAsset(d, true),
     telemetry: (d) => state.applyTelemetry(d),
     obstacles: (d) => state.applyObstacle(d),

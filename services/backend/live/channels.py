@@ -12,7 +12,7 @@ from typing import Any
 
 from services.backend.api.assets.service import telemetry_sample
 from services.backend.api.obstacles.models import ObstacleItem
-from services.backend.store import alerts, assets, commands, events, obstacles, tracks, zones
+from services.backend.store import alerts, assets, commands, events, objects, obstacles, tracks, zones
 from services.backend.store.documents import public, to_model
 from shared.contracts.assets import AssetStatus
 from shared.contracts.detections import Detections
@@ -71,6 +71,12 @@ CHANNELS: dict[str, Channel] = {
             commands.COMMAND_LOG,
             _command_event,
             "Command steps: issued, ack, timeout, unsent (command_id, event, status, ...)",
+        ),
+        Channel(
+            "objects",
+            objects.OBJECT_LOG,
+            lambda doc: objects.to_event(doc).model_dump(mode="json"),
+            "Object events as they change: new, update, end (ObjectEvent)",
         ),
         Channel("alerts", alerts.ALERT_LOG, _alert, "Alerts raised and acknowledged (Alert)"),
         Channel("zones", zones.ZONE_LOG, _zone_change, "Zones created or changed (Zone), or deleted ({id, deleted})"),

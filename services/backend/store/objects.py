@@ -14,15 +14,21 @@ from services.backend.store.writes import Writes
 from shared.contracts.events import ObjectEvent
 
 OBJECT_EVENTS = "object_events"
-_STORAGE = frozenset({"_id", "lk", "stored_at"})
+OBJECT_LOG = "object_log"
+_STORAGE = frozenset({"_id", "lk", "sk", "seq", "stored_at"})
 
 
 def event_writes(message: ObjectEvent, now: datetime) -> Writes:
-    """The event's newest state replaces its document (JSON types only: both servers read them back alike)."""
+    """The event's newest state replaces its document (JSON types only: both servers read them back alike),
+    and the change (new, update or end) is appended to the ``object_log`` live-stream channel."""
     doc = message.model_dump(mode="json")
+    entry = {**doc, "_id": message.id, "sk": sort_key(message.last_seen, message.id), "stored_at": now.isoformat()}
     doc["lk"] = sort_key(message.last_seen, message.event_id)
     doc["stored_at"] = now.isoformat()
-    return Writes(updates=[(OBJECT_EVENTS, UpdateOne({"_id": message.event_id}, {"$set": doc}, upsert=True))])
+    return Writes(
+        updates=[(OBJECT_EVENTS, UpdateOne({"_id": message.event_id}, {"$set": doc}, upsert=True))],
+        streamed=[(OBJECT_LOG, entry)],
+    )
 
 
 def to_event(doc: dict[str, Any]) -> ObjectEvent:

@@ -54,6 +54,7 @@ SPECS: tuple[CollectionSpec, ...] = (
     CollectionSpec(
         "object_events", (_ix("lk"), _ix("label", "lk"), _ix("asset", "lk"), _ix("object_id", "lk")), retention_key="lk"
     ),
+    CollectionSpec("object_log", (_ix("sk"), _ix("seq"))),
     CollectionSpec("snapshots", (_ix("sk"),)),
     CollectionSpec("alerts", (_ix("sk"), _ix("open", "sk"))),
     CollectionSpec("alert_log", (_ix("sk"), _ix("seq"))),

@@ -20,6 +20,24 @@ function cap(map, max, onDrop) {
   }
 }
 
+/** The fix-like view of an object event, for an object known only from its event. */
+function eventFix(ev) {
+  return {
+    object_id: ev.object_id,
+    asset: ev.asset,
+    camera: ev.camera,
+    source: "detection",
+    tracked: true,
+    label: ev.label,
+    score: ev.best_score,
+    capture_time: ev.last_seen,
+    position: ev.position,
+    uncertainty: { ce90_m: ev.ce90_m, le90_m: ev.le90_m },
+    speed_mps: ev.speed_mps,
+    heading_deg: ev.heading_deg,
+  };
+}
+
 export class State extends Emitter {
   constructor() {
     super();
@@ -90,11 +108,33 @@ export class State extends Emitter {
     }
     o.fix = fix;
     o.lastMs = t;
+    if (o.event && t > ms(o.event.last_seen)) o.ended = false;
     o.count += 1;
     o.points.push([fix.position.lat, fix.position.lon, t]);
     if (o.points.length > LIMITS.trajectoryPoints) o.points.splice(0, o.points.length - LIMITS.trajectoryPoints);
     this.objects.set(key, o);
     cap(this.objects, LIMITS.objects, (old) => this.emit("object-removed", old));
+    this.emit("object", o);
+    return o;
+  }
+
+  /**
+   * An ObjectEvent (the back end's lifecycle: new, update, end) for the object of the same id: its first and
+   * last seen, phase, fixes and motion. An object not heard of yet (REST catch-up) starts from the event.
+   */
+  applyObjectEvent(ev) {
+    const key = ev.object_id;
+    const t = ms(ev.last_seen);
+    let o = this.objects.get(key);
+    if (o && o.event && ms(o.event.last_seen) > t) return o;
+    if (!o) {
+      o = { id: key, first: null, firstMs: ms(ev.first_seen), points: [], count: 0, lastMs: t, fix: eventFix(ev) };
+      o.points = ev.trajectory.map((p) => [p.lat, p.lon, ms(p.time)]);
+      this.objects.set(key, o);
+      cap(this.objects, LIMITS.objects, (old) => this.emit("object-removed", old));
+    }
+    o.event = ev;
+    o.ended = ev.phase === "end";
     this.emit("object", o);
     return o;
   }

@@ -1,5 +1,5 @@
-// Detected and tracked objects on the map: a marker by class (clustered), the error ellipse of the
-// newest fix, and a trajectory line labelled with speed and heading once an object has moved.
+// Tracked objects on the map: one marker per object id by class (clustered, dimmed once ended), the error
+// ellipse of the newest fix, and its recent trail labelled with speed and heading once it has moved.
 
 import L from "./leaflet.js";
 import { clusterGroup } from "./cluster.js";
@@ -77,6 +77,7 @@ export class ObjectLayer {
     if (o.points.length >= 2) this.drawLine(e, o);
     this.trim();
     e.glyph.dataset.captureTime = f.capture_time;
+    e.glyph.classList.toggle("ended", Boolean(o.ended));
   }
 
   drawEllipse(e, f) {

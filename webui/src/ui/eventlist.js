@@ -1,7 +1,9 @@
-// The event list: one row per object, newest first, filters by class, asset and time; click to focus.
+// The event list: one row per object (track), updated in place, newest first: class, camera, first and last
+// seen with the duration, position with its error, speed and heading, the back end's phase (new, update,
+// end), snapshot. Filters by class, asset, time and whether ended objects show; click to focus.
 
 import { el, setText } from "../core/dom.js";
-import { age, clock } from "../core/format.js";
+import { age, clock, heading, speed } from "../core/format.js";
 import { positionNode, setPosition } from "./positions.js";
 
 export const MAX_ROWS = 300;
@@ -11,6 +13,14 @@ const WINDOWS = [
   ["15m", "Last 15 min", 15 * 60e3],
   ["1h", "Last hour", 60 * 60e3],
 ];
+
+/** A duration in ms as "42 s", "3 min 5 s" or "1 h 2 min". */
+export function duration(dt) {
+  const s = Math.max(0, Math.round(dt / 1000));
+  if (s < 60) return `${s} s`;
+  if (s < 3600) return `${Math.floor(s / 60)} min ${s % 60} s`;
+  return `${Math.floor(s / 3600)} h ${Math.floor((s % 3600) / 60)} min`;
+}
 
 export class EventList {
   constructor(root, state, snapshots, onFocus) {
@@ -29,12 +39,17 @@ export class EventList {
       el("option", { attrs: { value: "" }, text: "All assets" }));
     this.timeSel = el("select", { class: "filter", attrs: { "aria-label": "Filter by time", id: "filter-time" } },
       ...WINDOWS.map(([v, t]) => el("option", { attrs: { value: v }, text: t })));
-    for (const s of [this.classSel, this.assetSel, this.timeSel]) s.addEventListener("change", () => this.refresh());
+    this.endedBox = el("input", { attrs: { type: "checkbox", id: "filter-ended", "aria-label": "Show ended objects" } });
+    const ended = el("label", { class: "filter-ended", attrs: { for: "filter-ended", title: "Show ended objects" } },
+      this.endedBox, el("span", { text: "Ended" }));
+    for (const s of [this.classSel, this.assetSel, this.timeSel, this.endedBox]) {
+      s.addEventListener("change", () => this.refresh());
+    }
     this.count = el("span", { class: "count", text: "0" });
     this.list = el("ol", { class: "event-list", attrs: { id: "event-list", "aria-live": "off" } });
     root.append(
       el("div", { class: "panel-head" }, el("h2", { text: "Events" }), this.count),
-      el("div", { class: "filters" }, this.classSel, this.assetSel, this.timeSel),
+      el("div", { class: "filters" }, this.classSel, this.assetSel, this.timeSel, ended),
       this.list,
     );
     state.on("object", (o) => this.schedule(o));
@@ -52,6 +67,7 @@ export class EventList {
     const f = o.fix;
     if (this.classSel.value && f.label !== this.classSel.value) return false;
     if (this.assetSel.value && f.asset !== this.assetSel.value) return false;
+    if (o.ended && !this.endedBox.checked) return false;
     const w = WINDOWS.find(([v]) => v === this.timeSel.value);
     if (w && Number.isFinite(w[2]) && Date.now() - o.lastMs > w[2]) return false;
     return true;
@@ -77,14 +93,16 @@ export class EventList {
     const thumb = el("img", { class: "thumb", attrs: { alt: "", hidden: true } });
     const glyph = el("span", { class: `ev-dot ev-${o.fix.label}` });
     const title = el("span", { class: "ev-title" });
+    const phase = el("span", { class: "ev-phase" });
     const meta = el("span", { class: "ev-meta" });
+    const seen = el("span", { class: "ev-seen" });
     const pos = positionNode(o.fix.position.lat, o.fix.position.lon);
     const when = el("time", { class: "ev-time" });
     const li = el("li", { class: "event", attrs: { tabindex: "-1", "data-id": o.id } }, thumb, glyph,
-      el("div", { class: "ev-body" }, title, meta, pos), when);
+      el("div", { class: "ev-body" }, el("div", {}, title, phase), meta, seen, pos), when);
     li.addEventListener("click", () => this.select(o.id, true));
     if (this.snapshots.available && o.fix.snapshot !== false) this.snapshots.show(o.id, thumb);
-    return { li, title, meta, pos, when };
+    return { li, title, phase, meta, seen, pos, when };
   }
 
   upsert(o) {
@@ -98,8 +116,16 @@ export class EventList {
       this.rows.set(o.id, r);
     }
     const f = o.fix;
-    setText(r.title, `${f.label} ${Math.round(f.score * 100)}%`);
-    setText(r.meta, `${f.asset}/${f.camera} \u00b7 \u00b1${f.uncertainty.ce90_m.toFixed(0)} m`);
+    const ev = o.event;
+    setText(r.title, `${ev ? ev.label : f.label} ${Math.round((ev ? ev.best_score : f.score) * 100)}%`);
+    setText(r.phase, ev ? ev.phase : "");
+    r.phase.dataset.phase = ev ? ev.phase : "";
+    r.li.classList.toggle("ended", Boolean(o.ended));
+    const motion = [speed(f.speed_mps), heading(f.heading_deg)].filter(Boolean).join(" ");
+    setText(r.meta, [`${f.asset}/${f.camera}`, `\u00b1${f.uncertainty.ce90_m.toFixed(0)} m`, motion].filter(Boolean)
+      .join(" \u00b7 "));
+    const firstMs = ev ? Date.parse(ev.first_seen) : o.firstMs;
+    setText(r.seen, `${clock(firstMs)}\u2013${clock(o.lastMs)} (${duration(o.lastMs - firstMs)})`);
     setPosition(r.pos, f.position.lat, f.position.lon);
     setText(r.when, clock(o.lastMs));
     if (Number.isFinite(o.lastMs)) r.when.dateTime = new Date(o.lastMs).toISOString();
