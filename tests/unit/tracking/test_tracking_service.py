@@ -140,6 +140,18 @@ def test_a_detection_is_published_only_once_its_track_is_as_old_as_configured(co
     assert [bool(p) for p in published] == [t + 1 >= confirm_hits for t in range(6)]
 
 
+def test_a_track_lost_for_a_few_frames_keeps_its_id() -> None:
+    service = TrackingService(TrackingSettings(mot={"max_lost_frames": 5, "ego_motion": {"enabled": False}}))
+    before = [service.handle_detections(_two(t)) for t in range(3)][-1]
+    for t in range(3, 7):  # four frames without detections: the tracks are lost
+        ref = FrameRef(asset="uav1", camera="rgb", seq=t, capture_time=datetime.now(UTC), width=160, height=120)
+        assert service.handle_detections(Detections(frame=ref, detector="test")) == []
+    [(_, again)] = service.handle_detections(_two(3))  # seen again where they were lost
+    [(_, first)] = before
+    assert isinstance(first, Detections) and isinstance(again, Detections)
+    assert [d.track_id for d in again.detections] == [d.track_id for d in first.detections]
+
+
 def test_track_ids_differ_between_cameras_assets_restarts_and_instances() -> None:
     def first_ids(service: TrackingService, asset: str, camera: str) -> set[str | None]:
         for t in range(3):
