@@ -98,7 +98,10 @@ async function main() {
   const cameraControl = new CameraControl(state, commands, settings, {
     player,
     menu,
-    onPointMode: (on) => $("map").classList.toggle("point-mode", on),
+    onPointMode: (on) => {
+      $("map").classList.toggle("point-mode", on);
+      if (on) workspace.inspector.close(); // a popup over the map would take the click meant for the camera
+    },
   });
   const settingsUi = settingsDialog(settings);
   const help = helpDialog();

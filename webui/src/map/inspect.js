@@ -32,6 +32,12 @@ export class Inspector {
     this.popup.setLatLng([p.lat, p.lon]).setContent(body).openOn(this.view.map);
   }
 
+  /** Close the popup (the officer's next click on the map is for the map, as in point mode). */
+  close() {
+    this.shown = null;
+    this.view.map.closePopup(this.popup);
+  }
+
   /** Keep an open popup on the thing it describes as it moves. */
   follow(kind, id, p) {
     const s = this.shown;
