@@ -27,16 +27,28 @@ def _run_service(args: argparse.Namespace) -> int:
     return 0
 
 
+def _rest(args: argparse.Namespace) -> list[str]:
+    """A tool's own arguments (``inus TOOL -- --help`` passes ``--help`` on)."""
+    rest: list[str] = args.rest
+    return rest[1:] if rest[:1] == ["--"] else rest
+
+
 def _telemetry(args: argparse.Namespace) -> int:
     from services.ingest.telemetry_cli import main as telemetry_main
 
-    return telemetry_main(args.rest)
+    return telemetry_main(_rest(args))
+
+
+def _ingest_file(args: argparse.Namespace) -> int:
+    from services.ingest.ingest_file_cli import main as ingest_file_main
+
+    return ingest_file_main(_rest(args))
 
 
 def _georef(args: argparse.Namespace) -> int:
     from services.localization.georef_cli import main as georef_main
 
-    return georef_main(args.rest)
+    return georef_main(_rest(args))
 
 
 def _eval(args: argparse.Namespace) -> int:
@@ -106,6 +118,14 @@ def build_parser() -> argparse.ArgumentParser:
     )
     telemetry.add_argument("rest", nargs=argparse.REMAINDER, help="FILE [options]; see inus telemetry -- --help")
     telemetry.set_defaults(func=_telemetry)
+
+    ingest_file = sub.add_parser(
+        "ingest-file", help="play a recorded video and its telemetry file through ingest, as if live"
+    )
+    ingest_file.add_argument(
+        "rest", nargs=argparse.REMAINDER, help="VIDEO [TELEMETRY] [options]; see inus ingest-file -- --help"
+    )
+    ingest_file.set_defaults(func=_ingest_file)
 
     georef = sub.add_parser(
         "georef", help="ground points of each sample's image centre and corners, beside the sensor's reported ones"

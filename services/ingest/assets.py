@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import logging
 from pathlib import Path
-from typing import Annotated, Literal, Self
+from typing import Annotated, Any, Literal, Self
 
 from pydantic import AwareDatetime, BaseModel, ConfigDict, Field, model_validator
 
@@ -36,6 +36,21 @@ class FileSource(_Strict):
     start_time: AwareDatetime | None = Field(
         default=None, title="UTC time of the first frame (recorded flights); None: the wall clock at start"
     )
+    rate: float = Field(default=1.0, gt=0, le=100, title="Playback speed when paced (2: twice as fast as recorded)")
+    timeline: Literal["recorded", "wall"] = Field(
+        default="recorded",
+        title="recorded: frames keep start_time + media time; wall: the recording, and the asset's telemetry "
+        "file with it, re-timed to the wall clock when ingest starts (as if live)",
+    )
+
+    @model_validator(mode="after")
+    def _check(self) -> Self:
+        if self.timeline == "wall":
+            if self.start_time is None:
+                raise ValueError("timeline wall re-times a recorded flight: give start_time (its first frame)")
+            if self.loop or not self.realtime or self.rate != 1.0:
+                raise ValueError("timeline wall plays once, in real time: loop off, realtime on, rate 1")
+        return self
 
 
 class StreamSource(_Strict):
@@ -95,18 +110,43 @@ class MavlinkUdpTelemetry(_Strict):
     system_id: int | None = Field(default=None, ge=1, le=255, title="MAVLink system to read (None: the first seen)")
 
 
+def _time_offset() -> Any:
+    """The ``time_offset_s`` field of every telemetry file."""
+    return Field(
+        default=0.0, ge=-86_400, le=86_400, title="Added to every sample time (s): the log's clock against the video's"
+    )
+
+
 class TlogTelemetry(_Strict):
     """A MAVLink telemetry log (.tlog)."""
 
     kind: Literal["tlog"] = Field(title="MAVLink .tlog file")
     path: Path = Field(title="tlog file (relative to the assets file)")
+    time_offset_s: float = _time_offset()
 
 
 class KlvFileTelemetry(_Strict):
-    """MISB ST 0601 KLV from a file: a raw KLV stream or an MPEG-TS with a KLV data stream."""
+    """MISB ST 0601 KLV from a file: a raw KLV stream or an MPEG-TS with a KLV data stream (the video's own)."""
 
     kind: Literal["klv_file"] = Field(title="KLV or MPEG-TS file")
     path: Path = Field(title="File (relative to the assets file)")
+    time_offset_s: float = _time_offset()
+
+
+class DataFlashTelemetry(_Strict):
+    """An ArduPilot onboard log (DataFlash .BIN)."""
+
+    kind: Literal["dataflash"] = Field(title="ArduPilot DataFlash .BIN file")
+    path: Path = Field(title="BIN file (relative to the assets file)")
+    time_offset_s: float = _time_offset()
+
+
+class UlogTelemetry(_Strict):
+    """A PX4 flight log (.ulg)."""
+
+    kind: Literal["ulog"] = Field(title="PX4 ULog file")
+    path: Path = Field(title="ULog file (relative to the assets file)")
+    time_offset_s: float = _time_offset()
 
 
 class KlvUdpTelemetry(_Strict):
@@ -125,6 +165,7 @@ class SrtTelemetry(_Strict):
     path: Path = Field(title="SRT file (relative to the assets file)")
     utc_offset_h: float = Field(default=0.0, ge=-14, le=14, title="Time zone of the drone's clock (h)")
     start_time: AwareDatetime | None = Field(default=None, title="Anchor for SRT files without a clock")
+    time_offset_s: float = _time_offset()
 
 
 class MqttTelemetry(_Strict):
@@ -165,13 +206,16 @@ TelemetrySourceConfig = Annotated[
     MavlinkUdpTelemetry
     | TlogTelemetry
     | KlvFileTelemetry
+    | DataFlashTelemetry
+    | UlogTelemetry
     | KlvUdpTelemetry
     | SrtTelemetry
     | MqttTelemetry
     | FixedTelemetry,
     Field(discriminator="kind"),
 ]
-FILE_TELEMETRY = (TlogTelemetry, KlvFileTelemetry, SrtTelemetry)
+FileTelemetryConfig = TlogTelemetry | KlvFileTelemetry | DataFlashTelemetry | UlogTelemetry | SrtTelemetry
+FILE_TELEMETRY = (TlogTelemetry, KlvFileTelemetry, DataFlashTelemetry, UlogTelemetry, SrtTelemetry)
 
 
 # --- cameras --------------------------------------------------------------------------------------

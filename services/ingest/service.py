@@ -244,9 +244,36 @@ class IngestService:
 
     # --- lifecycle ----------------------------------------------------------------------------
 
-    def start(self) -> IngestService:
-        """Load telemetry files, connect, serve WHEP, start every camera."""
+    def _retime(self, rt: AssetRuntime, now: datetime) -> None:
+        """Move a recorded flight played on the wall-clock timeline, video and telemetry file alike, to now."""
+        videos = [
+            p.worker.source
+            for p in rt.pipelines
+            if isinstance(p.cfg.source, FileSource) and p.cfg.source.timeline == "wall"
+        ]
+        starts = [v.cfg.start_time for v in videos if isinstance(v, FileVideo) and v.cfg.start_time is not None]
+        if not starts:
+            return
+        shift = now - min(starts)
+        for video in videos:
+            if isinstance(video, FileVideo):
+                video.retime(shift)
+        if rt.files is not None:
+            rt.files.shift(shift)
+        logger.info("%s: recording re-timed to the wall clock (%+.1f s)", rt.cfg.name, shift.total_seconds())
+
+    def start(self, connect_timeout_s: float = 0.0) -> IngestService:
+        """Read telemetry files, re-time recordings played as if live, connect, serve WHEP, start every camera.
+
+        ``connect_timeout_s``: wait up to this long for the broker before the cameras start (a recording
+        played once loses no frame to the connection); 0: start them at once (live sources).
+        """
         for rt in self.assets.values():
+            if rt.files is not None:
+                rt.files.read()
+        now = datetime.now(UTC)
+        for rt in self.assets.values():
+            self._retime(rt, now)
             if rt.files is not None:
                 rt.files.load()
         self.whep.start()
@@ -262,6 +289,9 @@ class IngestService:
                 rt.bus.start()
             if rt.udp is not None:
                 rt.udp.start()
+        if connect_timeout_s > 0:
+            self.wait_connected(connect_timeout_s)
+        for rt in self.assets.values():
             for pipeline in rt.pipelines:
                 pipeline.start()
         self._thread.start()

@@ -81,29 +81,39 @@ def _to_modality(image: np.ndarray, grey: bool) -> np.ndarray:
 
 
 class _Pacer:
-    """Sleeps so that media time t (s from the start) is reached at wall start + t."""
+    """Sleeps so that media time t (s from the start) is reached at wall start + t / rate."""
 
-    def __init__(self, realtime: bool, clock: Clock = time.monotonic) -> None:
+    def __init__(self, realtime: bool, rate: float = 1.0, clock: Clock = time.monotonic) -> None:
         self.realtime = realtime
+        self.rate = rate
         self._clock = clock
         self._origin: float | None = None
 
     def reset(self) -> None:
         self._origin = None
 
+    def anchor(self, wall_start: datetime) -> None:
+        """Media time 0 is the wall-clock time ``wall_start`` (a recording re-timed to now)."""
+        self._origin = self._clock() - (datetime.now(UTC) - wall_start).total_seconds()
+
     def wait(self, media_s: float) -> None:
         if not self.realtime:
             return
         now = self._clock()
-        if self._origin is None or now - (self._origin + media_s) > 1.0:
-            self._origin = now - media_s  # first frame, or fallen behind by more than a second: resync
-        delay = self._origin + media_s - now
+        due_s = media_s / self.rate
+        if self._origin is None or now - (self._origin + due_s) > 1.0:
+            self._origin = now - due_s  # first frame, or fallen behind by more than a second: resync
+        delay = self._origin + due_s - now
         if delay > 0:
             time.sleep(delay)
 
 
 class FileVideo:
-    """A video file; capture time = start time + the frame's time stamp in the file."""
+    """A video file; capture time = start time + the frame's time stamp in the file.
+
+    A recording re-timed to the wall clock (:meth:`retime`) plays from a start moved by the same shift as
+    its telemetry, paced so that each frame goes out at the wall-clock time it is stamped with.
+    """
 
     def __init__(self, cfg: FileSource, path: Path, *, grey: bool = False) -> None:
         self.cfg = cfg
@@ -111,8 +121,9 @@ class FileVideo:
         self.grey = grey
         self.description = f"file {path}"
         self._cap: cv2.VideoCapture | None = None
-        self._pacer = _Pacer(cfg.realtime)
+        self._pacer = _Pacer(cfg.realtime, cfg.rate)
         self._start: datetime | None = cfg.start_time
+        self._retimed = False
         self._loop_offset_s = 0.0
         self._last_media_s = 0.0
         self._fps = 25.0
@@ -135,6 +146,15 @@ class FileVideo:
         if self._start is None:
             self._start = datetime.now(UTC)
         self._pacer.reset()
+        if self._retimed:
+            self._pacer.anchor(self._start)
+
+    def retime(self, shift: timedelta) -> None:
+        """Move the recorded start (``start_time``) by ``shift``, and pace frames to the wall clock."""
+        if self.cfg.start_time is None:
+            raise ValueError("only a recording with a start_time can be re-timed")
+        self._start = self.cfg.start_time + shift
+        self._retimed = True
 
     def _media_s(self, cap: cv2.VideoCapture) -> float:
         msec = cap.get(cv2.CAP_PROP_POS_MSEC)

@@ -1,9 +1,9 @@
 """Telemetry sources of an asset, parsed from real bytes by ``shared.protocols``, into its pose buffer.
 
 Live sources (MAVLink or KLV over UDP) publish each sample on the asset's telemetry topic as it arrives;
-file sources (tlog, KLV/MPEG-TS, DJI SRT) are read whole at start and replayed onto the topic as the video's
-capture time passes their samples; a fixed pose is published every few seconds; MQTT telemetry comes from
-the asset itself and is only read.
+file sources (tlog, DataFlash, ULog, KLV/MPEG-TS, DJI SRT) are read whole at start and replayed onto the
+topic as the video's capture time passes their samples; a fixed pose is published every few seconds; MQTT
+telemetry comes from the asset itself and is only read.
 """
 
 from __future__ import annotations
@@ -17,16 +17,15 @@ from pathlib import Path
 
 from services.ingest.alignment import PoseBuffer
 from services.ingest.assets import (
+    FileTelemetryConfig,
     FixedTelemetry,
-    KlvFileTelemetry,
     KlvUdpTelemetry,
     MavlinkUdpTelemetry,
     SrtTelemetry,
-    TlogTelemetry,
 )
 from shared.contracts.common import Attitude, GeoPosition, GimbalAttitude, Pose
 from shared.contracts.telemetry import Telemetry, TelemetrySource
-from shared.protocols import read_telemetry_file
+from shared.protocols import TelemetryFormat, read_telemetry_file
 from shared.protocols.errors import Problem
 from shared.protocols.klv_stream import KlvStreamReader
 from shared.protocols.klv_telemetry import KlvTelemetryDecoder
@@ -142,40 +141,68 @@ class UdpTelemetry:
                 self.publish(sample)
 
 
-class FileTelemetry:
-    """A telemetry file read whole, replayed onto the bus as capture time passes its samples."""
+FILE_FORMATS: dict[str, TelemetryFormat | None] = {
+    "tlog": "tlog",
+    "dataflash": "dataflash",
+    "ulog": "ulog",
+    "srt": "srt",
+    "klv_file": None,  # raw KLV or MPEG-TS: told apart by the bytes
+}
 
-    def __init__(
-        self, asset: str, cfg: TlogTelemetry | KlvFileTelemetry | SrtTelemetry, path: Path, poses: PoseBuffer
-    ) -> None:
+
+def shifted(sample: Telemetry, shift: timedelta) -> Telemetry:
+    """The sample moved in time by ``shift``, with the id of what it now is."""
+    t = sample.sample_time + shift
+    return sample.model_copy(update={"sample_time": t, "id": sample_id(sample.asset, sample.source, t)})
+
+
+class FileTelemetry:
+    """A telemetry file read whole, replayed onto the bus as capture time passes its samples.
+
+    ``read`` parses it (moved by the file's ``time_offset_s``), ``shift`` moves it again (a recording re-timed
+    to the wall clock), ``load`` puts it into the pose buffer (reading it first if not yet read).
+    """
+
+    def __init__(self, asset: str, cfg: FileTelemetryConfig, path: Path, poses: PoseBuffer) -> None:
         self.asset = asset
         self.cfg = cfg
         self.path = path
         self.poses = poses
         self.samples: list[Telemetry] = []
         self.problems: list[Problem] = []
+        self._read = False
+        self.published = 0
         self._next = 0
         self._lock = threading.Lock()
 
-    def load(self) -> None:
-        """Read the file into the pose buffer (problems are logged; readable samples kept)."""
+    def read(self) -> None:
+        """Parse the file (problems are logged; readable samples kept)."""
         cfg = self.cfg
+        zone, anchor = timedelta(0), None
         if isinstance(cfg, SrtTelemetry):
-            samples, problems = read_telemetry_file(
-                self.path,
-                asset=self.asset,
-                fmt="srt",
-                utc_offset=timedelta(hours=cfg.utc_offset_h),
-                start_time=cfg.start_time,
-            )
-        else:
-            samples, problems = read_telemetry_file(self.path, asset=self.asset)
-        self.samples = sorted(samples, key=lambda s: s.sample_time)
+            zone, anchor = timedelta(hours=cfg.utc_offset_h), cfg.start_time
+        samples, problems = read_telemetry_file(
+            self.path, asset=self.asset, fmt=FILE_FORMATS[cfg.kind], utc_offset=zone, start_time=anchor
+        )
+        samples.sort(key=lambda s: s.sample_time)
+        self.samples = samples
         self.problems = problems
+        self._read = True
+        self.shift(timedelta(seconds=cfg.time_offset_s))
         for problem in problems:
             logger.warning("%s: %s: %s", self.asset, self.path.name, problem)
-        self.poses.extend(self.samples)
         logger.info("%s: %d telemetry samples from %s", self.asset, len(self.samples), self.path.name)
+
+    def shift(self, shift: timedelta) -> None:
+        """Move every sample by ``shift`` (before :meth:`load`)."""
+        if shift:
+            self.samples = [shifted(s, shift) for s in self.samples]
+
+    def load(self) -> None:
+        """Read the file if not yet read, and put its samples into the pose buffer."""
+        if not self._read:
+            self.read()
+        self.poses.extend(self.samples)
 
     def replay_until(self, t: datetime, publish: PublishSample, limit: int = 50) -> int:
         """Publish the samples up to ``t`` not yet published (at most ``limit``); returns how many.
@@ -191,6 +218,7 @@ class FileTelemetry:
                 self._next += 1
         for sample in due[-limit:]:
             publish(sample)
+        self.published += min(len(due), limit)
         return len(due)
 
 

@@ -79,6 +79,15 @@ def _time_anchor(records: list[SrtRecord], zone: timezone) -> datetime | None:
     return None
 
 
+def srt_video_start(
+    records: list[SrtRecord], *, utc_offset: timedelta = timedelta(0), start_time: datetime | None = None
+) -> datetime | None:
+    """The UTC time of the video's first frame (cue time 0): ``start_time``, else a timed cue's clock moved
+    back by its start; None for files without both (cues without timing lines, or without a clock)."""
+    anchor = start_time if start_time is not None else _time_anchor(records, timezone(utc_offset))
+    return anchor.astimezone(UTC) if anchor is not None else None
+
+
 def srt_to_telemetry(
     records: list[SrtRecord],
     asset: str,
