@@ -181,6 +181,8 @@ def run(argv: list[str] | None, bus_settings: BusSettings | None = None, stop: t
         settings = IngestSettings(instance=f"file-{loaded.config.assets[0].name}", whep_port=0)
         bus = bus_settings or BusSettings()
     except RecordingError as exc:
+        if args.telemetry is None:
+            exc = RecordingError(f"{args.video}: no KLV telemetry inside; give the video's telemetry file ({exc})")
         print(f"inus ingest-file: {exc}", file=sys.stderr)
         return EXIT_USAGE
     except (ValidationError, ValueError, OSError) as exc:

@@ -10,6 +10,7 @@ from pydantic import ValidationError
 
 from services.ingest.alignment import PoseBuffer
 from services.ingest.assets import DataFlashTelemetry, FileSource, UlogTelemetry
+from services.ingest.ingest_file_cli import asset_name, run
 from services.ingest.recording import RecordingError, place, telemetry_source
 from services.ingest.sources import FileVideo
 from services.ingest.telemetry_sources import FileTelemetry
@@ -126,3 +127,22 @@ def test_a_retimed_recording_is_stamped_and_paced_on_the_wall_clock(tmp_path: Pa
         source.close()
     assert [round((g.capture_time - now).total_seconds(), 3) for g in grabs] == [0.0, 0.1, 0.2, 0.3]
     assert datetime.now(UTC) >= now + timedelta(seconds=0.29)  # frame 3 waited for its wall-clock time
+
+
+def test_ingest_file_refuses_what_it_cannot_play_before_touching_the_bus(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    video = write_video(tmp_path / "Sortie 7 (EO).mp4", 3)
+    assert asset_name(video) == "Sortie-7-EO"
+    log = tmp_path / "flight.BIN"
+    log.write_bytes(dataflash_log(flight(2.0)))
+    assert run([str(video), str(log), "--rate", "2"]) == 2  # a rate needs the recorded timeline
+    assert "--timeline recorded" in capsys.readouterr().err
+    assert run([str(tmp_path / "missing.mp4"), str(log)]) == 2
+    assert "no such video file" in capsys.readouterr().err
+    junk = tmp_path / "notes.txt"
+    junk.write_text("no telemetry here\n")
+    assert run([str(video), str(junk)]) == 2
+    assert "unrecognised" in capsys.readouterr().err.lower()
+    assert run([str(video)]) == 2  # an MP4 carries no KLV
+    assert "no KLV telemetry inside; give the video's telemetry file" in capsys.readouterr().err
