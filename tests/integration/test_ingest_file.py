@@ -17,6 +17,8 @@ from shared.contracts.frames import PoseQuality
 from shared.contracts.telemetry import Telemetry
 from shared.media.h264 import H264Settings
 from shared.media.mpegts import TsWriter
+from shared.protocols.dji_srt import SrtRecord
+from shared.protocols.dji_srt_write import SrtVariant, write_srt
 from shared.protocols.klv_telemetry import telemetry_to_local_set
 from shared.protocols.st0601 import encode_local_set
 from tests.fixtures.mosquitto import DevBroker
@@ -110,5 +112,44 @@ def test_klv_inside_the_transport_stream_on_its_recorded_timeline(mqtt_dev_broke
             assert ref.pose.platform is not None and sample.platform is not None
             assert yaw_error(ref.pose.platform.yaw_deg, sample.platform.yaw_deg) < 0.05
         assert telemetry and {s.sample_time for s in telemetry} <= set(by_time)
+    finally:
+        watcher.bus.stop()
+
+
+def test_dji_video_and_its_srt_in_the_drones_time_zone(mqtt_dev_broker: DevBroker, tmp_path: Path) -> None:
+    clock0 = datetime(2024, 6, 1, 12, 0, 7)  # the drone's local clock (UTC+2) at the first frame
+    records = [
+        SrtRecord(
+            line=0,
+            start_s=k / 10,
+            end_s=(k + 1) / 10,
+            clock=clock0 + timedelta(seconds=k / 10),
+            lat=38.0 + k * 1e-5,
+            lon=23.0,
+            rel_alt_m=50.0,
+            abs_alt_m=250.0,
+            gimbal_ypr=(100.0 + k, -45.0, 0.0),
+        )
+        for k in range(20)
+    ]
+    (tmp_path / "DJI_0042.SRT").write_text(write_srt(records, SrtVariant.BRACKET_GIMBAL))
+    write_video(tmp_path / "DJI_0042.MP4", 20, fps=10.0)
+    watcher = Watcher(mqtt_dev_broker.url).watch("DJI_0042", "rgb")
+    argv = [str(tmp_path / "DJI_0042.MP4"), str(tmp_path / "DJI_0042.SRT"), "--utc-offset", "2"]
+    argv += ["--timeline", "recorded", "--fast", "--analysis-rate", "10"]
+    assert run(argv, BusSettings(url=mqtt_dev_broker.url), threading.Event()) == 0
+    try:
+        assert wait_until(lambda: (s := watcher.latest_status()) is not None and s.state is Availability.OFFLINE)
+        with watcher.lock:
+            refs = [h.frame for h, _ in watcher.frames]
+        assert len(refs) >= 5
+        start = datetime(2024, 6, 1, 10, 0, 7, tzinfo=UTC)
+        for ref in refs:
+            k = round((ref.capture_time - start).total_seconds() * 10)
+            assert ref.capture_time == start + timedelta(seconds=k / 10)  # frame k is cue k
+            assert ref.pose is not None and ref.pose.gimbal is not None
+            assert ref.pose.position.lat == pytest.approx(38.0 + k * 1e-5, abs=1e-9)
+            assert ref.pose.gimbal.yaw_deg == pytest.approx(100.0 + k, abs=1e-6)
+            assert ref.pose.platform is None  # the cues carry no aircraft attitude: unknown, not level
     finally:
         watcher.bus.stop()
