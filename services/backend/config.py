@@ -75,11 +75,17 @@ class BackendSettings(PlatformSettings):
     csv_max_rows: int = Field(default=100_000, ge=1, title="Most rows in one CSV export")
     session_ttl_s: int = Field(default=12 * 3600, ge=60, title="Lifetime of a login session token (s)")
     token_cache_s: float = Field(default=2.0, ge=0, le=60, title="How long a checked token is trusted without a lookup")
-    login_max_failures: int = Field(default=5, ge=1, title="Failed logins per user name within the window")
-    login_max_attempts_per_ip: int = Field(
-        default=30, ge=1, title="Login attempts per client address within the window"
+    login_max_failures: int = Field(
+        default=5, ge=1, title="Failed logins per user name and address before that pair must wait (back-off)"
     )
-    login_window_s: float = Field(default=300.0, gt=0, title="Login rate-limit window (s)")
+    login_max_failures_per_ip: int = Field(
+        default=30, ge=1, title="Failed logins per address, any user name, before that address must wait (back-off)"
+    )
+    login_backoff_s: float = Field(default=1.0, gt=0, le=3600, title="First back-off wait; it doubles per failure (s)")
+    login_backoff_max_s: float = Field(default=300.0, gt=0, le=86_400, title="Longest back-off wait (s)")
+    login_window_s: float = Field(
+        default=900.0, gt=0, title="Failures are forgotten this long after the back-off ends without another (s)"
+    )
     trust_forwarded_for: bool = Field(default=False, title="Take the client address from X-Forwarded-For (proxy)")
     admin_username: str = Field(default="admin", pattern=r"^[A-Za-z0-9_.@-]{1,64}$", title="Initial admin user name")
     admin_password: SecretStr | None = Field(default=None, title="Initial admin password (created when missing)")

@@ -79,7 +79,7 @@ def rest(mqtt_dev_broker: DevBroker, mongo_uri: str, tmp_path_factory: pytest.Te
         instance=f"fuzz-{uuid.uuid4().hex[:6]}",
         webui_dir=webui,
         token_cache_s=0,
-        login_max_attempts_per_ip=10_000,
+        login_max_failures_per_ip=10_000,
     )
     bus = BusSettings(url=mqtt_dev_broker.url, session_expiry_s=0)
     backend = Backend(settings, bus).start()

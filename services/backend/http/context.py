@@ -12,7 +12,7 @@ from services.backend.basemaps.catalogue import Catalogue
 from services.backend.config import BackendSettings
 from services.backend.metrics import Metrics
 from services.backend.security.principals import TokenCache
-from services.backend.security.ratelimit import SlidingWindow
+from services.backend.security.ratelimit import Backoff
 from services.backend.store.database import Store
 
 if TYPE_CHECKING:
@@ -24,18 +24,19 @@ EXTENSION = "inus_backend"
 
 @dataclass
 class Limits:
-    """Login rate limits: failures per user name, attempts per client address."""
+    """Login back-off: failures per (user name, address) and per address; successes never count."""
 
-    failures: SlidingWindow
-    attempts: SlidingWindow
+    pairs: Backoff
+    addresses: Backoff
 
     @classmethod
     def from_settings(cls, settings: BackendSettings) -> Limits:
         """Limits as configured."""
-        return cls(
-            SlidingWindow(settings.login_max_failures, settings.login_window_s),
-            SlidingWindow(settings.login_max_attempts_per_ip, settings.login_window_s),
-        )
+
+        def backoff(free: int) -> Backoff:
+            return Backoff(free, settings.login_backoff_s, settings.login_backoff_max_s, settings.login_window_s)
+
+        return cls(backoff(settings.login_max_failures), backoff(settings.login_max_failures_per_ip))
 
 
 @dataclass

@@ -16,6 +16,7 @@ from pydantic import BaseModel, ValidationError
 
 from services.backend.http.auth import authorize
 from services.backend.http.errors import ApiError, invalid
+from services.backend.security.depth import TooDeep, load_json
 from services.backend.security.principals import Role
 
 MAX_LIST_VALUES = 100
@@ -134,10 +135,15 @@ def parse_query(model: type[BaseModel]) -> BaseModel:
 
 
 def parse_body(model: type[BaseModel]) -> BaseModel:
-    """The JSON body as ``model`` (an object, validated; unknown fields refused)."""
+    """The JSON body as ``model`` (an object at most MAX_DEPTH deep, validated; unknown fields refused)."""
     if not request.is_json:
         raise ApiError(415, "unsupported_media_type", "send the body as application/json")
-    data = request.get_json(silent=True)
+    try:
+        data = load_json(request.get_data(cache=False))
+    except TooDeep as exc:
+        raise ApiError(400, "invalid_json", f"the body is refused: {exc}") from exc
+    except ValueError as exc:
+        raise ApiError(400, "invalid_json", "the body is not valid JSON") from exc
     if not isinstance(data, dict):
         raise ApiError(400, "invalid_json", "the body must be a JSON object")
     try:

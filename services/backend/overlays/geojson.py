@@ -7,6 +7,7 @@ from collections.abc import Sequence
 from typing import Any
 
 from services.backend.overlays.features import GEOMETRY_TYPES, Feature, OverlayError, Parsed
+from services.backend.security.depth import TooDeep, load_json
 
 WGS84_NAMES = frozenset({"urn:ogc:def:crs:OGC:1.3:CRS84", "urn:ogc:def:crs:EPSG::4326", "EPSG:4326"})
 NAME_KEYS = ("name", "Name", "NAME", "title")
@@ -25,10 +26,12 @@ def _crs_problem(doc: dict[str, Any]) -> str | None:
 def read_geojson(data: bytes) -> Parsed:
     """The features of a FeatureCollection, a Feature or a bare geometry."""
     try:
-        doc = json.loads(data.decode("utf-8-sig"))
+        doc = load_json(data)
     except UnicodeDecodeError as exc:
         raise OverlayError("not GeoJSON: the file is not UTF-8 text") from exc
-    except json.JSONDecodeError as exc:
+    except TooDeep as exc:
+        raise OverlayError(f"GeoJSON refused: {exc}") from exc
+    except ValueError as exc:
         raise OverlayError(f"not GeoJSON: invalid JSON ({exc})") from exc
     if not isinstance(doc, dict) or not isinstance(doc.get("type"), str):
         raise OverlayError("not GeoJSON: the document is not an object with a type")

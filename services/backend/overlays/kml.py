@@ -16,6 +16,7 @@ from fastkml import KML, Data, Document, ExtendedData, Folder, KmlDateTime, Plac
 from pygeoif.factories import shape
 
 from services.backend.overlays.features import Feature, OverlayError, Parsed
+from services.backend.security.depth import TooDeep, check_xml_depth
 
 KML_NS = "http://www.opengis.net/kml/2.2"
 _OLD_NS = re.compile(rb"http://earth\.google\.com/kml/2\.[012]")
@@ -60,6 +61,10 @@ def read_kml(data: bytes) -> Parsed:
         raise OverlayError(f"the KML declares a DTD or entities, which are refused ({type(exc).__name__})") from exc
     except ParseError as exc:
         raise OverlayError(f"not well-formed XML: {exc}") from exc
+    try:
+        check_xml_depth(root)
+    except TooDeep as exc:
+        raise OverlayError(f"KML refused: {exc}") from exc
     data = _OLD_NS.sub(KML_NS.encode(), data)
     if root.tag.rsplit("}", 1)[-1] != "kml":
         raise OverlayError(f"not a KML document: its root element is {root.tag.rsplit('}', 1)[-1]!r}, not 'kml'")

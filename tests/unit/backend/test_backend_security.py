@@ -6,7 +6,7 @@ import pytest
 
 from services.backend.security.passwords import hash_password, verify_password, weakness
 from services.backend.security.principals import Principal, Role, TokenCache
-from services.backend.security.ratelimit import SlidingWindow
+from services.backend.security.ratelimit import Backoff
 from services.backend.security.tokens import PREFIX, digest, new_token
 
 
@@ -40,21 +40,46 @@ def test_tokens_are_random_and_stored_as_digests() -> None:
     assert digest(token) == digest(token) and len(digest(token)) == 64 and token not in digest(token)
 
 
-def test_sliding_window_limits_and_recovers() -> None:
+def test_backoff_doubles_after_the_free_failures_and_is_forgotten() -> None:
     now = [0.0]
-    window = SlidingWindow(3, 60.0, clock=lambda: now[0])
-    for _ in range(3):
-        assert window.retry_after("u") == 0
-        window.add("u")
-    assert window.retry_after("u") == pytest.approx(60.0)
-    assert window.retry_after("other") == 0
-    now[0] = 30.0
-    assert window.retry_after("u") == pytest.approx(30.0)
-    now[0] = 60.5
-    assert window.retry_after("u") == 0
-    window.add("u")
-    window.clear("u")
-    assert window.retry_after("u") == 0
+    backoff = Backoff(3, 1.0, 8.0, 60.0, clock=lambda: now[0])
+    for _ in range(2):
+        backoff.fail("u")
+        assert backoff.retry_after("u") == 0
+    backoff.fail("u")
+    assert backoff.retry_after("u") == pytest.approx(1.0)
+    assert backoff.retry_after("other") == 0
+    waits = []
+    for _ in range(5):
+        now[0] += backoff.retry_after("u")
+        assert backoff.retry_after("u") == 0
+        backoff.fail("u")
+        waits.append(backoff.retry_after("u"))
+    assert waits == pytest.approx([2.0, 4.0, 8.0, 8.0, 8.0])
+    now[0] += 8.0 + 59.0
+    assert backoff.retry_after("u") == 0
+    backoff.fail("u")
+    assert backoff.retry_after("u") == pytest.approx(8.0)  # waiting out a back-off does not reset the count
+    now[0] += 8.0 + 61.0
+    backoff.fail("u")
+    assert backoff.retry_after("u") == 0  # forgotten: a quiet key starts again with its free failures
+
+
+def test_backoff_success_clears_and_keys_stay_bounded() -> None:
+    now = [0.0]
+    backoff = Backoff(1, 1.0, 10.0, 5.0, clock=lambda: now[0], max_keys=10)
+    backoff.fail("u")
+    assert backoff.retry_after("u") == pytest.approx(1.0)
+    backoff.clear("u")
+    assert backoff.retry_after("u") == 0
+    for i in range(10):
+        backoff.fail(("old", i))
+    now[0] = 100.0
+    backoff.fail("new")
+    assert len(backoff) == 1
+    for _ in range(2000):
+        backoff.fail("many")
+    assert backoff.retry_after("many") == pytest.approx(10.0)
 
 
 def test_roles_rank_and_token_cache() -> None:

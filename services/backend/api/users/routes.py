@@ -38,7 +38,7 @@ def _client() -> str:
     "POST", "/auth/login", summary="Log in: a session token", role=None, body=LoginRequest, response=LoginResponse
 )
 def login(body: LoginRequest) -> LoginResponse:
-    """Rate-limited per user name and client address."""
+    """Failed logins back off per (user name, client address) and per address; successes never count."""
     return service.login(context=ctx(), username=body.username, password=body.password, client=_client())
 
 

@@ -53,25 +53,30 @@ def _check_password(settings: BackendSettings, username: str, password: str) -> 
 
 
 def login(*, context: BackendContext, username: str, password: str, client: str) -> LoginResponse:
-    """A session token for valid credentials; 401 otherwise, 429 past the rate limits."""
+    """A session token for valid credentials; 401 otherwise; 429 while this user and address, or this address, waits.
+
+    Only failures count, per (user name, address) and per address: an attacker hammering an account from
+    one address makes that address wait, never the owner logging in from another.
+    """
     limits = context.limits
-    wait = max(limits.attempts.retry_after(client), limits.failures.retry_after(username))
+    pair = (username, client)
+    wait = max(limits.pairs.retry_after(pair), limits.addresses.retry_after(client))
     if wait > 0:
         raise ApiError(
             429,
             "rate_limited",
-            "too many login attempts; try again later",
-            headers={"Retry-After": str(math.ceil(wait))},
+            "too many failed logins from this address; try again later",
+            headers={"Retry-After": str(max(1, math.ceil(wait)))},
         )
-    limits.attempts.add(client)
     db = context.store.db
     user = users.get_user(db, username=username)
     valid = verify_password(password, user["password_hash"] if user else None)
     if user is None or not valid or not user.get("enabled"):
-        limits.failures.add(username)
+        limits.pairs.fail(pair)
+        limits.addresses.fail(client)
         logger.info("failed login for %r from %s", username[:64], client)
         raise ApiError(401, "invalid_credentials", "wrong user name or password")
-    limits.failures.clear(username)
+    limits.pairs.clear(pair)
     now = utc_now()
     token = new_token()
     expires = now + timedelta(seconds=context.settings.session_ttl_s)
