@@ -27,7 +27,13 @@ def height_above_ellipsoid(position: GeoPosition) -> float | None:
 
 def course_speed(north_mps: float, east_mps: float) -> tuple[float, float]:
     """Course over ground (deg from true north, clockwise) and speed (m/s) of a horizontal velocity."""
-    return math.degrees(math.atan2(east_mps, north_mps)) % 360.0, math.hypot(north_mps, east_mps)
+    return wrap_course(math.degrees(math.atan2(east_mps, north_mps))), math.hypot(north_mps, east_mps)
+
+
+def wrap_course(course_deg: float) -> float:
+    """A course in [0, 360): the float modulo of an angle a hair below 0 is 360.0 itself."""
+    wrapped = course_deg % 360.0
+    return 0.0 if wrapped >= 360.0 else wrapped
 
 
 @dataclass(frozen=True, slots=True)
@@ -73,6 +79,11 @@ def _number(value: float | None, digits: int) -> str:
     return UNKNOWN if value is None else f"{value:.{digits}f}"
 
 
+def course_text(course_deg: float) -> str:
+    """A course as CoT writes it: one decimal, in [0, 360) after rounding (359.96 is 0.0, never 360.0)."""
+    return f"{wrap_course(round(course_deg, 1)):.1f}"
+
+
 def to_xml(cot: Cot) -> bytes:
     """The CoT 2.0 ``event`` document (UTF-8, with an XML declaration); stale is never before start."""
     stale = max(cot.stale, cot.start)
@@ -97,7 +108,7 @@ def to_xml(cot: Cot) -> bytes:
     )
     detail = ET.SubElement(root, "detail")
     if cot.motion is not None:
-        ET.SubElement(detail, "track", course=f"{cot.motion.course_deg:.1f}", speed=f"{cot.motion.speed_mps:.2f}")
+        ET.SubElement(detail, "track", course=course_text(cot.motion.course_deg), speed=f"{cot.motion.speed_mps:.2f}")
     ET.SubElement(detail, "contact", callsign=cot.callsign[:MAX_CALLSIGN])
     if cot.video_url is not None:
         ET.SubElement(detail, "__video", url=cot.video_url)

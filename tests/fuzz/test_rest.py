@@ -40,6 +40,7 @@ ERROR_CODES = {
     "unsupported_media_type",
     "user_exists",
     "last_admin",
+    "acknowledged",
     "rate_limited",
     "invalid_overlay",
 }

@@ -230,6 +230,8 @@ def test_filters_pagination_geojson_and_csv(env: Env) -> None:
     rows = list(csv.DictReader(io.StringIO(exported.data.decode())))
     assert [r["id"] for r in rows] == [m.id for m in messages]
     assert float(rows[0]["position.lat"]) == messages[0].position.lat
+    limited = env.get(f"/api/v1/events?camera={camera}&format=csv&sort=time&limit=4")
+    assert [r["id"] for r in csv.DictReader(io.StringIO(limited.data.decode()))] == [m.id for m in messages[:4]]
 
 
 def test_assets_telemetry_tracks_and_obstacles(env: Env) -> None:
@@ -328,6 +330,13 @@ def test_a_last_will_older_than_the_online_status_still_takes_the_asset_offline(
 
 
 def test_command_is_sent_audited_acknowledged_or_timed_out(env: Env) -> None:
+    status = EXAMPLES[TopicKind.ASSET_STATUS].model_copy(update={"id": new_id(), "asset": "uav1"})
+    env.publish(status)
+    assert wait_until(lambda: env.get("/api/v1/assets/uav1").status_code == 200)
+    for asset, camera in (("nosuchasset", "rgb"), ("uav1", "nosuchcamera")):
+        unknown = env.post("/api/v1/commands/zoom", {"asset": asset, "camera": camera, "zoom": 4})
+        assert unknown.status_code == 404 and unknown.json["error"]["code"] == "not_found", unknown.json
+        assert not env.get(f"/api/v1/commands?asset={asset}").json["items"]  # refused before the audit trail
     sent = env.post("/api/v1/commands/zoom", {"asset": "uav1", "camera": "rgb", "zoom": 4})
     assert sent.status_code == 202 and sent.json["status"] == "pending" and sent.json["issued_by"] == "officer1"
     command_id = sent.json["id"]

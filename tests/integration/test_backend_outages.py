@@ -12,11 +12,14 @@ import pytest
 
 from services.backend.config import BackendSettings
 from services.backend.service import Backend
+from services.backend.store.assets import status_writes
 from services.backend.store.documents import to_model
+from services.backend.store.writes import apply
 from services.stack.servers import LOOPBACK, find_nx, free_port, mongo_ping, nx_command
 from shared.bus import Bus, BusSettings
 from shared.contracts import topics
-from shared.contracts.base import new_id
+from shared.contracts.assets import AssetStatus
+from shared.contracts.base import new_id, utc_now
 from shared.contracts.examples import EXAMPLES
 from shared.contracts.localization import LocalizedObject
 from shared.contracts.topics import TopicKind
@@ -113,6 +116,8 @@ def test_broker_outage_refuses_commands_and_degrades_health(nx: Nx) -> None:
     try:
         login = client.post("/api/v1/auth/login", json={"username": "admin", "password": PASSWORD})
         auth = {"Authorization": f"Bearer {login.json['token']}"}
+        status = AssetStatus.model_validate(EXAMPLES[TopicKind.ASSET_STATUS].model_dump())  # uav1 with camera rgb
+        apply(backend.store.db, status_writes(status, utc_now()))
         refused = client.post("/api/v1/commands/zoom", json={"asset": "uav1", "camera": "rgb", "zoom": 3}, headers=auth)
         assert refused.status_code == 503 and refused.json["error"]["code"] == "broker_unavailable"
         audit = client.get("/api/v1/commands?status=failed", headers=auth).json["items"]

@@ -76,7 +76,9 @@ def _operation(spec: RouteSpec, refs: dict[tuple[type[BaseModel], str], Any]) ->
         responses["204"] = {"description": "Done, no content"}
     else:
         responses[str(spec.status)] = {"description": spec.summary, "content": _content(spec, refs)}
-    codes: set[int] = set()
+    for code in spec.also:
+        responses[str(code)] = {"description": spec.summary, "content": _content(spec, refs)}
+    codes: set[int] = set(spec.errors)
     if spec.query is not None or spec.body is not None or spec.upload:
         codes.add(400)
     if spec.upload:
@@ -85,8 +87,6 @@ def _operation(spec: RouteSpec, refs: dict[tuple[type[BaseModel], str], Any]) ->
         codes |= {401, 403}
     if "<" in spec.rule:
         codes.add(404)
-    if spec.method == "POST" and "/commands/" in spec.rule:
-        codes.add(503)
     if spec.rule.endswith("/auth/login"):
         codes |= {401, 429}
     for code in sorted(codes):

@@ -42,6 +42,10 @@ class RouteSpec:
     token_in_query: bool = False
     upload: tuple[str, ...] = ()
     """Media types of a file sent as the raw body (the view gets it as ``upload``: bytes and media type)."""
+    errors: tuple[int, ...] = ()
+    """Error statuses of the route's own (409, 503...), documented beside those every route of its kind has."""
+    also: tuple[int, ...] = ()
+    """Further statuses answered with the response model (``/health``'s 503 while degraded)."""
 
 
 class Api:
@@ -67,6 +71,8 @@ class Api:
         media: tuple[str, ...] = ("application/json",),
         token_in_query: bool = False,
         upload: tuple[str, ...] = (),
+        errors: tuple[int, ...] = (),
+        also: tuple[int, ...] = (),
     ) -> Callable[[Callable[..., Any]], Callable[..., Response]]:
         """Register a view: it receives path arguments, and ``query``/``body`` as validated models."""
 
@@ -85,6 +91,8 @@ class Api:
                 media,
                 token_in_query,
                 upload,
+                errors,
+                also,
             )
             self.specs.append(spec)
 

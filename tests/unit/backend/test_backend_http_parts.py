@@ -71,6 +71,10 @@ def test_openapi_covers_every_route_spec() -> None:
     assert login["security"] == [] and "429" in login["responses"]
     zoom = doc["paths"]["/api/v1/commands/zoom"]["post"]
     assert zoom["x-required-role"] == "officer" and "requestBody" in zoom
+    assert {"202", "400", "404", "503"} <= set(zoom["responses"])
+    assert "409" in doc["paths"]["/api/v1/alerts/{alert_id}/ack"]["post"]["responses"]
+    health = doc["paths"]["/health"]["get"]["responses"]
+    assert health["503"]["content"] == health["200"]["content"]  # the same Health body, degraded
     refs = set(re.findall(r'"#/components/schemas/([^"]+)"', json.dumps(doc)))
     assert refs and refs <= set(doc["components"]["schemas"])
 

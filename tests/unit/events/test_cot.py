@@ -8,7 +8,7 @@ import pytest
 
 from services.events.codes import OBJECT_FUNCTIONS
 from services.events.config import EventsSettings, Source
-from services.events.cot import UNKNOWN, Cot, cot_time, course_speed, to_xml
+from services.events.cot import UNKNOWN, Cot, Motion, cot_time, course_speed, course_text, to_xml
 from services.events.objects import event_cot
 from shared.contracts.common import AltitudeReference, ObjectClass
 from shared.contracts.events import EventPhase, ObjectEvent
@@ -73,6 +73,19 @@ def test_stale_is_never_before_start_and_times_are_utc_milliseconds() -> None:
 def test_course_over_ground_from_a_velocity(north: float, east: float, course: float, speed: float) -> None:
     got_course, got_speed = course_speed(north, east)
     assert got_course == pytest.approx(course) and got_speed == pytest.approx(speed)
+
+
+@pytest.mark.parametrize(
+    ("course", "text"),
+    [(359.96, "0.0"), (360.0, "0.0"), (-1e-9, "0.0"), (-0.04, "0.0"), (359.94, "359.9"), (-90, "270.0")],
+)
+def test_course_stays_below_360_after_rounding(course: float, text: str) -> None:
+    assert course_text(course) == text
+    t = datetime(2026, 1, 1, tzinfo=UTC)
+    cot = Cot("u", "a-u-G", "m-g", t, t, t, 1.0, 2.0, None, None, None, "c", "r", motion=Motion(course, 1.0))
+    assert parse_cot(to_xml(cot)).course == float(text)  # the schema check refuses a course outside [0, 360)
+    due_north, _ = course_speed(1.0, -1e-17)  # atan2 a hair below 0, whose float modulo is 360.0
+    assert 0 <= due_north < 360 and course_text(due_north) == "0.0"
 
 
 def test_settings_refuse_other_schemes_and_parse_sources() -> None:

@@ -31,7 +31,7 @@ def get_alert(alert_id: str) -> Alert:
     return alerts.to_alert(doc)
 
 
-@api.route("POST", "/<alert_id>/ack", summary="Acknowledge an alert", role=Role.OFFICER, response=Alert)
+@api.route("POST", "/<alert_id>/ack", summary="Acknowledge an alert", role=Role.OFFICER, response=Alert, errors=(409,))
 def acknowledge_alert(alert_id: str) -> Alert:
     """Records who acknowledged it and when; pushed on the live stream and published on MQTT."""
     return service.acknowledge(context=ctx(), alert_id=alert_id, user=current().username)

@@ -20,6 +20,8 @@ from services.backend.security.principals import Role
 from shared.contracts.topics import CommandKind
 
 api = Api("commands", "commands", "/api/v1/commands")
+COMMAND_ERRORS = (404, 503)
+"""No such asset or camera; the broker cannot take the command."""
 
 
 @api.route("GET", "", summary="List commands (audit trail)", role=Role.VIEWER, query=CommandQuery, response=CommandPage)
@@ -46,6 +48,7 @@ def get_command(command_id: str) -> CommandRecord:
     body=ZoomRequest,
     response=CommandRecord,
     status=202,
+    errors=COMMAND_ERRORS,
 )
 def zoom(body: ZoomRequest) -> CommandRecord:
     """Sent as a ZoomCommand."""
@@ -60,6 +63,7 @@ def zoom(body: ZoomRequest) -> CommandRecord:
     body=PointRequest,
     response=CommandRecord,
     status=202,
+    errors=COMMAND_ERRORS,
 )
 def point(body: PointRequest) -> CommandRecord:
     """Sent as a PointCommand."""
@@ -74,6 +78,7 @@ def point(body: PointRequest) -> CommandRecord:
     body=TrackStartRequest,
     response=CommandRecord,
     status=202,
+    errors=COMMAND_ERRORS,
 )
 def track_start(body: TrackStartRequest) -> CommandRecord:
     """Sent as a TrackStartCommand; the acknowledgement carries the new track id."""
@@ -88,6 +93,7 @@ def track_start(body: TrackStartRequest) -> CommandRecord:
     body=TrackStopRequest,
     response=CommandRecord,
     status=202,
+    errors=COMMAND_ERRORS,
 )
 def track_stop(body: TrackStopRequest) -> CommandRecord:
     """Sent as a TrackStopCommand."""

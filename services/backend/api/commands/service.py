@@ -12,7 +12,7 @@ from pydantic import BaseModel, ValidationError
 from services.backend.api.commands.models import CommandLogEntry, CommandQuery, CommandRecord
 from services.backend.http.context import BackendContext
 from services.backend.http.errors import ApiError, invalid
-from services.backend.store import commands
+from services.backend.store import assets, commands
 from services.backend.store.database import Db
 from services.backend.store.query import Window
 from shared.contracts import topics
@@ -35,12 +35,13 @@ def record(doc: dict[str, Any], log: list[dict[str, Any]] | None = None) -> Comm
 
 
 def issue(*, context: BackendContext, kind: CommandKind, request: BaseModel, user: str) -> CommandRecord:
-    """Send one command; 503 ``broker_unavailable`` when it cannot be handed to the broker."""
+    """Send one command; 404 for an unknown asset or camera, 503 ``broker_unavailable`` if the broker cannot take it."""
     try:
         message = COMMAND_MODELS[kind].model_validate({**request.model_dump(), "issued_by": user})
     except ValidationError as exc:
         raise invalid(exc, "command") from exc
     db = context.store.db
+    _check_target(db, message.asset, message.camera)  # type: ignore[attr-defined]
     now = utc_now()
     deadline = now + timedelta(seconds=context.settings.command_timeout_s)
     doc = commands.record_issued(db, command=message, kind=kind.value, deadline=deadline, now=now)
@@ -53,6 +54,15 @@ def issue(*, context: BackendContext, kind: CommandKind, request: BaseModel, use
         raise ApiError(503, "broker_unavailable", f"the command could not be sent: {problem}")
     logger.info("%s sent %s command %s to %s/%s", user, kind.value, message.id, doc["asset"], doc["camera"])
     return record(doc, commands.log_of(db, command_id=message.id))
+
+
+def _check_target(db: Db, asset: str, camera: str) -> None:
+    """404 unless ``asset`` is known and has reported ``camera`` in its status."""
+    doc = assets.get_asset(db, name=asset)
+    if doc is None:
+        raise ApiError(404, "not_found", f"no asset {asset!r}")
+    if not any(c.get("camera") == camera for c in doc.get("cameras") or []):
+        raise ApiError(404, "not_found", f"asset {asset!r} has no camera {camera!r}")
 
 
 def _publish(context: BackendContext, topic: str, message: Any) -> str | None:

@@ -26,13 +26,18 @@ api = Api("events", "events", "/api/v1/events")
     media=("application/json", formats.GEOJSON, formats.CSV),
 )
 def list_events(query: EventQuery) -> EventPage | Response:
-    """Filters, cursor pagination and sorting; ``format=csv`` exports every match."""
+    """Filters, cursor pagination and sorting; ``format=csv`` exports every match, or ``limit`` of them when given
+    (at most ``csv_max_rows`` either way)."""
     context = ctx()
     chosen = formats.wanted(query.format, ("json", "geojson", "csv"))
     window = query.window()
     if chosen == "csv":
+        cap = context.settings.csv_max_rows
         rows = service.export_rows(
-            db=context.store.db, query=query, window=window, max_rows=context.settings.csv_max_rows
+            db=context.store.db,
+            query=query,
+            window=window,
+            max_rows=min(query.limit, cap) if "limit" in query.model_fields_set else cap,
         )
         return formats.csv_response(service.CSV_COLUMNS, rows, "events.csv")
     items, after = service.list_events(db=context.store.db, query=query, window=window)

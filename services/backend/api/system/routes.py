@@ -19,7 +19,12 @@ HTML = "text/html"
 
 
 @api.route(
-    "GET", "/health", summary="Health: database and broker reachable (503 otherwise)", role=None, response=Health
+    "GET",
+    "/health",
+    summary="Health: database and broker reachable (503 otherwise)",
+    role=None,
+    response=Health,
+    also=(503,),
 )
 def health() -> Response:
     """For load balancers and the stack's supervisor."""
