@@ -83,6 +83,11 @@ def asset_rules(asset: str) -> list[Rule]:
     return [Rule(Access.WRITE, t) for t in writes] + [Rule(Access.READ, t) for t in _commands(asset)]
 
 
+SOLE_PRODUCERS = {Filters.LOCALIZED: "localization"}
+"""Products only one service account may publish (the service name is its user name): localized objects
+become stored objects, alerts and CoT, so no other account can forge them."""
+
+
 def service_rules(service: str) -> list[Rule]:
     """A processing service relays asset data (ingest) and publishes products; it never sends commands."""
     readwrite = [
@@ -93,9 +98,11 @@ def service_rules(service: str) -> list[Rule]:
         Filters.DETECTIONS,
         Filters.TRACKED,
         Filters.TRACKS,
-        Filters.LOCALIZED,
     ]
     rules = [Rule(Access.READWRITE, t) for t in readwrite]
+    rules += [
+        Rule(Access.READWRITE if producer == service else Access.READ, t) for t, producer in SOLE_PRODUCERS.items()
+    ]
     rules += [Rule(Access.READ, t) for t in (Filters.COMMANDS, Filters.SERVICE_AVAILABILITY, Filters.OBJECT_EVENTS)]
     rules += [Rule(Access.WRITE, t) for t in (Filters.OBSTACLES, Filters.COMMAND_ACKS)]
     return rules + _own(service)

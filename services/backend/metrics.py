@@ -49,3 +49,9 @@ class Metrics:
         )
         self.stream_clients = Gauge("inus_backend_stream_clients", "Connected live-stream clients", registry=r)
         self.commands = Counter("inus_backend_commands", "Commands issued, per kind", ["kind"], registry=r)
+        self.bus_commands = Counter(
+            "inus_backend_bus_commands",
+            "Commands seen on the bus, per kind and whether the audit trail holds them (no: not sent by a back end)",
+            ["kind", "audited"],
+            registry=r,
+        )

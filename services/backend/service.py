@@ -10,6 +10,7 @@ from pymongo.errors import ConnectionFailure
 from services.backend.api.users.service import ensure_admin
 from services.backend.app import create_app
 from services.backend.batching import Batcher
+from services.backend.command_watch import CommandWatch
 from services.backend.config import BackendSettings
 from services.backend.http.context import BackendContext
 from services.backend.ingest import SUBSCRIBED, Ingest
@@ -69,6 +70,7 @@ class Backend:
         )
         self.ingest.listeners.append(self.hub.wake)
         self.batcher: Batcher | None = None
+        self.command_watch = CommandWatch(self.store.db, self.metrics)
         db = self.store.db
         self.housekeeping = [
             Periodic("command-timeouts", COMMAND_SWEEP_S, lambda: expire_commands(db, self.hub.wake)),
@@ -124,6 +126,7 @@ class Backend:
         )
         for topic_filter in SUBSCRIBED:
             self.bus.subscribe_deferred(topic_filter, self.batcher.put, share_group=SHARE_GROUP)
+        self.bus.subscribe(Filters.COMMANDS, self.command_watch.handle, share_group=SHARE_GROUP)
         if self.settings.snapshot_frames:
             self.bus.subscribe_deferred(Filters.FRAMES, self.ingest.frame)
         self.bus.start()

@@ -3,7 +3,8 @@
 Commands for cameras this instance does not own (the simulator's, another instance's) are left alone: their
 owner answers them. Every command handled is answered on the camera's ack topic: DONE when carried out here
 (digital zoom), ACCEPTED when sent on to the autopilot (its own acknowledgement is not awaited), REJECTED
-with the reason when it cannot be carried out, FAILED when sending it failed.
+with the reason when it cannot be carried out, FAILED when sending it failed. Each is logged with the issuer
+it names, to be checked against the back end's audit trail (a command the back end did not send is not in it).
 """
 
 from __future__ import annotations
@@ -70,11 +71,12 @@ class CommandHandler:
         except OSError as exc:
             outcome = Outcome(AckStatus.FAILED, f"could not send to the autopilot: {exc}")
         logger.info(
-            "%s/%s: %s command %s: %s%s",
+            "%s/%s: %s command %s issued by %r: %s%s",
             message.asset,
             message.camera,
             message.kind,
             message.id,
+            message.issued_by,
             outcome.status.value,
             f" ({outcome.reason})" if outcome.reason else "",
         )

@@ -116,8 +116,9 @@ class TrackingService:
                     frame_key=command.frame_seq,
                 )
             except StartRefused as exc:
-                logger.info("track start %s refused: %s", command.id, exc.reason)
+                logger.info("track start %s issued by %r refused: %s", command.id, command.issued_by, exc.reason)
                 return [self._ack(command, CommandKind.TRACK_START, AckStatus.REJECTED, exc.reason)]
+            logger.info("track start %s issued by %r: track %s", command.id, command.issued_by, update.track_id)
             self._commands[update.track_id] = command.id
             ack = self._ack(command, CommandKind.TRACK_START, AckStatus.ACCEPTED, None, update.track_id)
             return [ack, self._message(update)]
@@ -130,7 +131,9 @@ class TrackingService:
             try:
                 update = self.single.stop(command.track_id, camera=f"{command.asset}/{command.camera}")
             except StopRefused as exc:
+                logger.info("track stop %s issued by %r refused: %s", command.id, command.issued_by, exc.reason)
                 return [self._ack(command, CommandKind.TRACK_STOP, AckStatus.REJECTED, exc.reason)]
+            logger.info("track stop %s issued by %r: track %s", command.id, command.issued_by, command.track_id)
             message = self._message(update)
             self._commands.pop(command.track_id, None)
             return [self._ack(command, CommandKind.TRACK_STOP, AckStatus.DONE, None, command.track_id), message]

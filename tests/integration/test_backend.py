@@ -121,7 +121,10 @@ def env(mqtt_broker: SecuredBroker, mongo_uri: str) -> Iterator[Env]:
         )
         assert created.status_code == 201, created.json
         tokens[role] = login(client, f"{role}1", PASSWORD)
-    publisher = Bus(bus_settings(mqtt_broker, "ingest"), service="ingest", instance="itest", persistent=False)
+    # The localization account: the one that may publish localized objects (and, as every service, the rest).
+    publisher = Bus(
+        bus_settings(mqtt_broker, "localization"), service="localization", instance="itest", persistent=False
+    )
     tracking = Bus(bus_settings(mqtt_broker, "tracking"), service="tracking", instance="itest", persistent=False)
     seen: list[Delivery] = []
     tracking.subscribe(topics.Filters.COMMANDS, seen.append)

@@ -1,15 +1,18 @@
 """The back end against hostile clients, on the real broker and MongoDB-protocol server: login back-off that
-slows an attacker and never locks the owner out, and request bodies nested beyond the limit on every route."""
+slows an attacker and never locks the owner out, request bodies nested beyond the limit on every route, and
+commands on the bus that did not come through the back end."""
 
 from __future__ import annotations
 
 import io
+import logging
 import re
 import typing
 import uuid
 import zipfile
 from collections.abc import Iterator
 from dataclasses import dataclass
+from pathlib import Path
 from typing import Any
 from urllib.parse import urlencode
 
@@ -23,8 +26,14 @@ from services.backend.config import BackendSettings
 from services.backend.http.routing import RouteSpec
 from services.backend.security.depth import MAX_DEPTH
 from services.backend.service import Backend
-from shared.bus import BusSettings
-from tests.fixtures.mosquitto import SecuredBroker
+from shared.bus import Bus, BusSettings
+from shared.contracts import topics
+from shared.contracts.base import new_id
+from shared.contracts.commands import ZoomCommand
+from shared.contracts.examples import COMMAND_EXAMPLES, EXAMPLES
+from shared.contracts.topics import CommandKind, TopicKind
+from tests.fixtures.mosquitto import SecuredBroker, start_dev_broker
+from tests.polling import wait_until
 
 ADMIN_PASSWORD = "abuse-admin-password-61"
 OWNER_PASSWORD = "tangerine-orbit-password-5"
@@ -261,3 +270,57 @@ def test_fuzzed_deep_nesting_is_a_clean_400(env: Env, openers: list[bytes], rout
         headers={"Authorization": f"Bearer {env.admin}"},
     )
     _deep_refused(response, f"{route.method} {route.rule}")
+
+
+# --- commands that bypass the audit trail ------------------------------------------------------------------
+
+
+def test_a_command_the_backend_did_not_send_is_counted_and_logged(
+    mongo_uri: str, tmp_path: Path, caplog: pytest.LogCaptureFixture
+) -> None:
+    """On the development broker anyone may publish a command; the back end sees each one the audit lacks."""
+    broker = start_dev_broker(tmp_path)  # of its own: no other module's offline member in the "backend" group
+    db_name = f"watch_{uuid.uuid4().hex[:12]}"
+    settings = BackendSettings(
+        mongo_uri=mongo_uri, database=db_name, admin_password=ADMIN_PASSWORD, server="werkzeug", token_cache_s=0
+    )
+    backend = Backend(settings, BusSettings(url=broker.url, session_expiry_s=0))
+    forger = Bus(BusSettings(url=broker.url), service="mallory", instance="x", persistent=False)
+    zoom = COMMAND_EXAMPLES[CommandKind.ZOOM]
+    assert isinstance(zoom, ZoomCommand)
+    status = EXAMPLES[TopicKind.ASSET_STATUS].model_copy(update={"asset": zoom.asset, "id": new_id()})
+    try:
+        backend.start()
+        forger.start()
+        assert backend.bus.wait_connected(10) and forger.wait_connected(10), backend.bus.last_error
+        client: Any = backend.app.test_client()
+        forger.publish(topics.asset_status(zoom.asset), status).wait_for_publish(5)
+        token = client.post(LOGIN, json={"username": "admin", "password": ADMIN_PASSWORD}).json["token"]
+        auth = {"Authorization": f"Bearer {token}"}
+        assert wait_until(lambda: client.get(f"/api/v1/assets/{zoom.asset}", headers=auth).status_code == 200)
+        sent = client.post(
+            "/api/v1/commands/zoom", json={"asset": zoom.asset, "camera": zoom.camera, "zoom": 3}, headers=auth
+        )
+        assert sent.status_code == 202, sent.json
+        forged = zoom.model_copy(update={"id": new_id(), "issued_by": "mallory", "zoom": 8.0})
+        with caplog.at_level(logging.WARNING, logger="services.backend.command_watch"):
+            forger.publish(topics.command(zoom.asset, zoom.camera, CommandKind.ZOOM), forged).wait_for_publish(5)
+
+            def counted() -> bool:
+                text = client.get("/metrics").get_data(as_text=True)
+                audited = 'inus_backend_bus_commands_total{audited="yes",kind="zoom"} 1.0' in text
+                return audited and 'inus_backend_bus_commands_total{audited="no",kind="zoom"} 1.0' in text
+
+            assert wait_until(counted)
+        warnings = [r.getMessage() for r in caplog.records if r.levelno == logging.WARNING]
+        assert any(forged.id in w and "'mallory'" in w for w in warnings), warnings
+        assert sent.json["id"] not in " ".join(warnings)
+        audit = client.get("/api/v1/commands", headers=auth).json["items"]
+        assert [c["id"] for c in audit] == [sent.json["id"]]  # the forgery is not in the trail, only counted
+    finally:
+        forger.stop()
+        backend.stop()
+        broker.server.stop()
+        mongo: MongoClient[dict[str, Any]]
+        with MongoClient(mongo_uri) as mongo:
+            mongo.drop_database(db_name)

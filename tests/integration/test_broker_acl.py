@@ -13,7 +13,10 @@ from collections.abc import Callable, Iterator
 
 import pytest
 
+from broker.accounts import Role
 from shared.contracts import topics
+from shared.contracts.base import new_id
+from shared.contracts.examples import COMMAND_EXAMPLES, EXAMPLES
 from shared.contracts.topics import CommandKind, Filters, TopicKind
 from tests.fixtures.mosquitto import Credentials, SecuredBroker
 from tests.fixtures.mqtt import NOT_AUTHORIZED, Probe, accepted
@@ -199,7 +202,6 @@ def test_service_does_its_job_over_a_shared_subscription(mqtt_broker: SecuredBro
     products = [
         topics.detections(uav, "cam0"),
         topics.tracks(uav, "cam0"),
-        topics.localized(uav, "cam0"),
         topics.obstacles("harbour"),
         topics.command_ack(uav, "cam0"),
         topics.service_availability("detection", "worker-1"),
@@ -210,6 +212,50 @@ def test_service_does_its_job_over_a_shared_subscription(mqtt_broker: SecuredBro
     for topic in products:
         assert worker.publish(topic) == SUCCESS, topic
     assert [m.topic for m in backend.until(products[-1])] == products
+
+
+def _forgers(broker: SecuredBroker, sole: str) -> list[Credentials]:
+    """Every account of the production configuration but ``sole``, of every role."""
+    assert sole in broker.users and {broker.roles[name] for name in broker.users} == set(Role)
+    return [creds for name, creds in sorted(broker.users.items()) if name != sole]
+
+
+def test_only_the_backend_account_publishes_commands(mqtt_broker: SecuredBroker, connect: Connect) -> None:
+    """A forged command from any other account is refused and reaches neither the asset nor the tracker."""
+    zoom = COMMAND_EXAMPLES[CommandKind.ZOOM]
+    asset, camera = zoom.asset, zoom.camera  # type: ignore[attr-defined]
+    assert asset in mqtt_broker.users  # the command's asset is an account: it reads its own commands
+    readers = [connect(mqtt_broker.users[asset]), connect(mqtt_broker.services["tracking"])]
+    for reader in readers:
+        assert reader.subscribe(topics.topic_filter(TopicKind.COMMAND, asset=asset, camera=camera)) == GRANTED_QOS1
+    for creds in _forgers(mqtt_broker, mqtt_broker.backend.username):
+        forger = connect(creds)
+        for kind, command in COMMAND_EXAMPLES.items():
+            reason = forger.publish(topics.command(asset, camera, kind), command.to_json())
+            assert reason == NOT_AUTHORIZED, (creds.username, kind, reason)
+    barrier = zoom.model_copy(update={"id": new_id()}).to_json()
+    topic = topics.command(asset, camera, CommandKind.ZOOM)
+    assert connect(mqtt_broker.backend).publish(topic, barrier) == SUCCESS
+    for reader in readers:
+        assert [m.payload for m in reader.until(topic)] == [barrier]  # a delivered forgery would have come first
+
+
+def test_only_the_localization_account_publishes_localized_objects(
+    mqtt_broker: SecuredBroker, connect: Connect
+) -> None:
+    """Forged localized objects (which would become stored objects, alerts and CoT) never reach their readers."""
+    example = EXAMPLES[TopicKind.LOCALIZED]
+    topic = topics.localized(example.asset, example.camera)  # type: ignore[attr-defined]
+    readers = [connect(mqtt_broker.backend), connect(mqtt_broker.users["events"]), connect(mqtt_broker.readonly)]
+    for reader in readers:
+        assert reader.subscribe(Filters.LOCALIZED) == GRANTED_QOS1
+    for creds in _forgers(mqtt_broker, "localization"):
+        reason = connect(creds).publish(topic, example.model_copy(update={"id": new_id()}).to_json())
+        assert reason == NOT_AUTHORIZED, (creds.username, reason)
+    barrier = example.model_copy(update={"id": new_id()}).to_json()
+    assert connect(mqtt_broker.services["localization"]).publish(topic, barrier) == SUCCESS
+    for reader in readers:
+        assert [m.payload for m in reader.until(topic)] == [barrier]
 
 
 def test_service_cannot_send_commands_or_speak_for_another_service(

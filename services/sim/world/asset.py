@@ -308,6 +308,7 @@ class CameraAsset:
             return
         with self.lock:
             status, reason = self._apply(sim, msg)
+        logger.info("%s/%s: %s command %s issued by %r: %s", self.name, msg.camera, kind, msg.id, msg.issued_by, status)
         self._ack(msg.id, kind, msg.camera, status, reason)
 
     def _apply(self, sim: SimulatedCamera, msg: ZoomCommand | PointCommand) -> tuple[AckStatus, str | None]:

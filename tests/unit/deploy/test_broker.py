@@ -222,7 +222,6 @@ WRITES = {
         TopicKind.DETECTIONS,
         TopicKind.TRACKED,
         TopicKind.TRACKS,
-        TopicKind.LOCALIZED,
         TopicKind.OBSTACLES,
         TopicKind.COMMAND_ACK,
         TopicKind.SERVICE_AVAILABILITY,
@@ -299,6 +298,15 @@ def test_services_speak_only_for_themselves() -> None:
     assert not _allowed(rules, topics.dead_letter("detection"), Access.WRITE)
     for kind in CommandKind:
         assert not _allowed(rules, topics.command("uav1", "cam0", kind), Access.WRITE)
+
+
+def test_only_the_localization_account_writes_localized_objects() -> None:
+    topic = topics.localized("uav1", "rgb")
+    for role, rules_for in RULES.items():
+        for user in ("localization", "detection", "ingest", "tracking", "usv_fusion", "uav1", "backend", "events"):
+            writes = _allowed(rules_for(user), topic, Access.WRITE)
+            assert writes == (role is Role.SERVICE and user == "localization"), (role, user)
+    assert _allowed(RULES[Role.SERVICE]("tracking"), topic, Access.READ)
 
 
 def test_bridge_reads_what_it_forwards_and_speaks_only_for_itself() -> None:
