@@ -94,6 +94,7 @@ def make_settings(db_name: str, mongo_uri: str, **extra: Any) -> BackendSettings
         ingest_batch_wait_ms=2,
         stream_poll_s=0.05,
         token_cache_s=0,
+        login_backoff_s=60.0,  # a back-off that cannot run out while the login test runs, however loaded
         **extra,
     )
 
