@@ -91,6 +91,9 @@ def _operation(spec: RouteSpec, refs: dict[tuple[type[BaseModel], str], Any]) ->
         codes |= {401, 429}
     for code in sorted(codes):
         responses[str(code)] = error
+    if 429 in codes:
+        wait = {"description": "Seconds until another login is accepted", "schema": {"type": "integer", "minimum": 1}}
+        responses["429"] = {**error, "description": "Too many failed logins", "headers": {"Retry-After": wait}}
     op: dict[str, Any] = {
         "operationId": spec.endpoint.replace(".", "_"),
         "summary": spec.summary,

@@ -68,7 +68,7 @@ def test_openapi_covers_every_route_spec() -> None:
     assert openapi_path("/<path:path>") == "/{path}"
     assert sum(len(ops) for ops in doc["paths"].values()) == len(specs)
     login = doc["paths"]["/api/v1/auth/login"]["post"]
-    assert login["security"] == [] and "429" in login["responses"]
+    assert login["security"] == [] and "Retry-After" in login["responses"]["429"]["headers"]
     zoom = doc["paths"]["/api/v1/commands/zoom"]["post"]
     assert zoom["x-required-role"] == "officer" and "requestBody" in zoom
     assert {"202", "400", "404", "503"} <= set(zoom["responses"])
