@@ -21,7 +21,7 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 from pymongo import MongoClient
 
-from services.backend.app import route_specs
+from services.backend.app import MAX_BODY_BYTES, route_specs
 from services.backend.config import BackendSettings
 from services.backend.http.routing import RouteSpec
 from services.backend.security.depth import MAX_DEPTH
@@ -227,6 +227,22 @@ def test_every_route_that_takes_a_body_refuses_one_nested_too_deep(env: Env) -> 
             headers={"Authorization": f"Bearer {env.admin}"},
         )
         _deep_refused(response, f"{spec.method} {spec.rule} ({media}, {len(body)} bytes)")
+
+
+def test_every_json_body_over_the_size_limit_is_a_clean_413(env: Env) -> None:
+    big = b'{"name":"' + b"x" * MAX_BODY_BYTES + b'"}'
+    for spec in route_specs():
+        if spec.body is None:
+            continue
+        response = env.client.open(
+            _url(spec),
+            method=spec.method,
+            data=big,
+            content_type="application/json",
+            headers={"Authorization": f"Bearer {env.admin}"},
+        )
+        assert response.status_code == 413, (spec.rule, response.status_code)
+        assert response.json["error"]["code"] == "payload_too_large", spec.rule
 
 
 def test_a_body_at_the_limit_is_parsed(env: Env) -> None:
