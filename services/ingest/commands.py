@@ -10,6 +10,7 @@ it names, to be checked against the back end's audit trail (a command the back e
 from __future__ import annotations
 
 import logging
+from collections import Counter
 from collections.abc import Callable
 from dataclasses import dataclass
 
@@ -54,6 +55,8 @@ class CommandHandler:
         self.service = service
         self.targets = targets
         self._publish_ack = publish_ack
+        self.by_issuer: Counter[str] = Counter()
+        """Commands carried out, per the issuer each names (logged with each and at stop)."""
 
     def handle(self, delivery: Delivery) -> None:
         """Bus handler for both command topics."""
@@ -70,13 +73,15 @@ class CommandHandler:
             outcome = Outcome(AckStatus.REJECTED, str(exc))
         except OSError as exc:
             outcome = Outcome(AckStatus.FAILED, f"could not send to the autopilot: {exc}")
+        self.by_issuer[message.issued_by] += 1
         logger.info(
-            "%s/%s: %s command %s issued by %r: %s%s",
+            "%s/%s: %s command %s issued by %r (%d from it): %s%s",
             message.asset,
             message.camera,
             message.kind,
             message.id,
             message.issued_by,
+            self.by_issuer[message.issued_by],
             outcome.status.value,
             f" ({outcome.reason})" if outcome.reason else "",
         )

@@ -296,6 +296,9 @@ class IngestService:
             if rt.bus is not None:
                 rt.bus.stop()
         self.bus.stop()
+        logger.info(
+            "ingest %s carried out commands per issuer: %s", self.settings.instance, dict(self.commands.by_issuer)
+        )
 
     def run(self, stop: threading.Event) -> None:
         """Block until ``stop`` is set."""

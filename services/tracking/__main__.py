@@ -21,7 +21,12 @@ def serve(settings: TrackingSettings, bus_settings: BusSettings, stop: threading
         subscribe(service, bus)
         logger.info("tracking %s serving %s", settings.instance, settings.cameras or "every camera of its partition")
         stop.wait()
-    logger.info("tracking %s stopping: %d late detections left", settings.instance, service.late_detections)
+    logger.info(
+        "tracking %s stopping: %d late detections left, track commands per issuer %s",
+        settings.instance,
+        service.late_detections,
+        dict(service.by_issuer),
+    )
     return 0
 
 

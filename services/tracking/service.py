@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import logging
 import threading
+from collections import Counter
 from collections.abc import Callable, Hashable
 from datetime import datetime
 
@@ -42,6 +43,8 @@ class TrackingService:
         self._commands: dict[str, str] = {}
         self._latest_capture: dict[str, datetime] = {}
         self.late_detections = 0
+        self.by_issuer: Counter[str] = Counter()
+        """Track commands handled, per the issuer each names (logged with each and at stop)."""
         self._lock = threading.Lock()
 
     def handle_frame(self, header: FrameHeader, image: bytes) -> Outbox:
@@ -107,6 +110,7 @@ class TrackingService:
             return []
         box = command.box
         with self._lock:
+            self.by_issuer[command.issued_by] += 1
             try:
                 update = self.single.start(
                     camera=f"{command.asset}/{command.camera}",
@@ -128,6 +132,7 @@ class TrackingService:
         if not self.settings.serves(command.asset, command.camera):
             return []
         with self._lock:
+            self.by_issuer[command.issued_by] += 1
             try:
                 update = self.single.stop(command.track_id, camera=f"{command.asset}/{command.camera}")
             except StopRefused as exc:

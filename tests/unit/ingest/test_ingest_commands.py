@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import logging
 import math
 import socket
 from collections.abc import Iterator
@@ -158,7 +159,20 @@ def test_point_through_a_pixel_and_rejections(autopilot_socket: socket.socket) -
 def test_commands_for_other_cameras_are_left_to_their_owner(autopilot_socket: socket.socket) -> None:
     target = make_target(autopilot_socket.getsockname()[1])
     acks: list[CommandAck] = []
-    CommandHandler("ingest", {("uav1", "rgb"): target}, acks.append).handle(
-        deliver(ZoomCommand(asset="sim_uav", camera="rgb", issued_by="op", zoom=2.0))
-    )
-    assert acks == []
+    handler = CommandHandler("ingest", {("uav1", "rgb"): target}, acks.append)
+    handler.handle(deliver(ZoomCommand(asset="sim_uav", camera="rgb", issued_by="op", zoom=2.0)))
+    assert acks == [] and handler.by_issuer == {}
+
+
+def test_each_command_carried_out_is_counted_and_logged_with_its_issuer(
+    autopilot_socket: socket.socket, caplog: pytest.LogCaptureFixture
+) -> None:
+    target = make_target(autopilot_socket.getsockname()[1])
+    acks: list[CommandAck] = []
+    handler = CommandHandler("ingest", {("uav1", "rgb"): target}, acks.append)
+    forged = ZoomCommand(asset="uav1", camera="rgb", issued_by="mallory", zoom=2.0)
+    with caplog.at_level(logging.INFO, logger="services.ingest.commands"):
+        for command in (ZoomCommand(asset="uav1", camera="rgb", issued_by="op", zoom=3.0), forged):
+            handler.handle(deliver(command))
+    assert handler.by_issuer == {"op": 1, "mallory": 1} and len(acks) == 2
+    assert any(forged.id in r.getMessage() and "'mallory'" in r.getMessage() for r in caplog.records)

@@ -68,6 +68,7 @@ def test_start_follow_and_stop_publish_acks_and_track_updates() -> None:
     assert service.handle_frame(*_frame(6)) == []
     [(_, again)] = service.handle_stop(stop)
     assert isinstance(again, CommandAck) and again.status is AckStatus.REJECTED
+    assert service.by_issuer == {"officer": 3}  # every command handled is counted by the issuer it names
 
 
 @pytest.mark.parametrize(
