@@ -8,16 +8,19 @@ from __future__ import annotations
 
 import json
 import re
-from itertools import accumulate
 from typing import Any
 from xml.etree.ElementTree import Element
+
+import numpy as np
 
 MAX_DEPTH = 64
 """Deepest nesting accepted: a GeoJSON FeatureCollection of MultiPolygons nests 8 deep, a KML file's folders a few."""
 
-_STRING = re.compile(rb'"(?:[^"\\]|\\.)*"', re.DOTALL)
+_STRING = re.compile(rb'"[^"\\]*(?:\\.[^"\\]*)*"', re.DOTALL)
 _BRACKETS = bytes(range(256)).translate(None, b"[]{}")
-_STEP = {ord("["): 1, ord("{"): 1, ord("]"): -1, ord("}"): -1}
+_STEP = np.zeros(256, dtype=np.int64)
+_STEP[[ord("["), ord("{")]] = 1
+_STEP[[ord("]"), ord("}")]] = -1
 
 
 class TooDeep(ValueError):
@@ -31,7 +34,9 @@ class TooDeep(ValueError):
 def json_depth(data: bytes) -> int:
     """How deep the arrays and objects of JSON text nest (brackets inside strings do not count)."""
     brackets = _STRING.sub(b"", data).translate(None, _BRACKETS)
-    return max(accumulate(_STEP[b] for b in brackets), default=0)
+    if not brackets:
+        return 0
+    return int(np.cumsum(_STEP[np.frombuffer(brackets, dtype=np.uint8)]).max())
 
 
 def load_json(data: bytes, limit: int = MAX_DEPTH) -> Any:

@@ -2,8 +2,11 @@
 
 from __future__ import annotations
 
+from xml.etree import ElementTree
+
 import pytest
 
+from services.backend.security.depth import TooDeep, check_xml_depth, json_depth, load_json
 from services.backend.security.passwords import hash_password, verify_password, weakness
 from services.backend.security.principals import Principal, Role, TokenCache
 from services.backend.security.ratelimit import Backoff
@@ -93,3 +96,24 @@ def test_roles_rank_and_token_cache() -> None:
     off = TokenCache(0)
     off.put("d1", officer)
     assert off.get("d1") is None
+
+
+@pytest.mark.parametrize(
+    ("text", "depth"),
+    [(b"1", 0), (b"[]", 1), (b'{"a": [1, {"b": []}]}', 4), (b'["[[[[", "\\"{{", [[]]]', 3), (b'"]]]]"', 0)],
+)
+def test_json_depth_ignores_brackets_in_strings(text: bytes, depth: int) -> None:
+    assert json_depth(text) == depth
+
+
+def test_deep_json_and_xml_are_refused_before_anything_recurses() -> None:
+    assert load_json(b"[" * 4 + b"]" * 4, limit=4) == [[[[]]]]
+    with pytest.raises(TooDeep, match="deeper than 4 levels"):
+        load_json(b"[" * 5 + b"]" * 5, limit=4)
+    with pytest.raises(TooDeep):
+        load_json(b"[" * 200_000 + b"]" * 200_000)
+    assert load_json(b'{"k": "' + b"[" * 1000 + b'"}') == {"k": "[" * 1000}  # brackets in a string do not nest
+    root = ElementTree.fromstring(b"<a>" * 4 + b"</a>" * 4)
+    check_xml_depth(root, limit=4)
+    with pytest.raises(TooDeep):
+        check_xml_depth(ElementTree.fromstring(b"<a>" * 5 + b"</a>" * 5), limit=4)
