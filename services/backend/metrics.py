@@ -55,3 +55,9 @@ class Metrics:
         self.alerts_grouped = Gauge(
             "inus_backend_alerts_grouped", "Alerts held back by a rule's rate limit and grouped", registry=r
         )
+        self.bus_commands = Counter(
+            "inus_backend_bus_commands",
+            "Commands seen on the bus, per kind and whether the audit trail holds them (no: not sent by a back end)",
+            ["kind", "audited"],
+            registry=r,
+        )

@@ -3,12 +3,14 @@
 Commands for cameras this instance does not own (the simulator's, another instance's) are left alone: their
 owner answers them. Every command handled is answered on the camera's ack topic: DONE when carried out here
 (digital zoom), ACCEPTED when sent on to the autopilot (its own acknowledgement is not awaited), REJECTED
-with the reason when it cannot be carried out, FAILED when sending it failed.
+with the reason when it cannot be carried out, FAILED when sending it failed. Each is logged with the issuer
+it names, to be checked against the back end's audit trail (a command the back end did not send is not in it).
 """
 
 from __future__ import annotations
 
 import logging
+from collections import Counter
 from collections.abc import Callable
 from dataclasses import dataclass
 
@@ -53,6 +55,8 @@ class CommandHandler:
         self.service = service
         self.targets = targets
         self._publish_ack = publish_ack
+        self.by_issuer: Counter[str] = Counter()
+        """Commands carried out, per the issuer each names (logged with each and at stop)."""
 
     def handle(self, delivery: Delivery) -> None:
         """Bus handler for both command topics."""
@@ -69,12 +73,15 @@ class CommandHandler:
             outcome = Outcome(AckStatus.REJECTED, str(exc))
         except OSError as exc:
             outcome = Outcome(AckStatus.FAILED, f"could not send to the autopilot: {exc}")
+        self.by_issuer[message.issued_by] += 1
         logger.info(
-            "%s/%s: %s command %s: %s%s",
+            "%s/%s: %s command %s issued by %r (%d from it): %s%s",
             message.asset,
             message.camera,
             message.kind,
             message.id,
+            message.issued_by,
+            self.by_issuer[message.issued_by],
             outcome.status.value,
             f" ({outcome.reason})" if outcome.reason else "",
         )

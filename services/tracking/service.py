@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import logging
 import threading
+from collections import Counter
 from collections.abc import Callable, Hashable
 from datetime import datetime
 
@@ -42,6 +43,8 @@ class TrackingService:
         self._commands: dict[str, str] = {}
         self._latest_capture: dict[str, datetime] = {}
         self.late_detections = 0
+        self.by_issuer: Counter[str] = Counter()
+        """Track commands handled, per the issuer each names (logged with each and at stop)."""
         self._lock = threading.Lock()
 
     def handle_frame(self, header: FrameHeader, image: bytes) -> Outbox:
@@ -116,6 +119,7 @@ class TrackingService:
             return []
         box = command.box
         with self._lock:
+            self.by_issuer[command.issued_by] += 1
             try:
                 update = self.single.start(
                     camera=f"{command.asset}/{command.camera}",
@@ -125,8 +129,9 @@ class TrackingService:
                     frame_key=command.frame_seq,
                 )
             except StartRefused as exc:
-                logger.info("track start %s refused: %s", command.id, exc.reason)
+                logger.info("track start %s issued by %r refused: %s", command.id, command.issued_by, exc.reason)
                 return [self._ack(command, CommandKind.TRACK_START, AckStatus.REJECTED, exc.reason)]
+            logger.info("track start %s issued by %r: track %s", command.id, command.issued_by, update.track_id)
             self._commands[update.track_id] = command.id
             ack = self._ack(command, CommandKind.TRACK_START, AckStatus.ACCEPTED, None, update.track_id)
             return [ack, self._message(update)]
@@ -136,10 +141,13 @@ class TrackingService:
         if not self.settings.serves(command.asset, command.camera):
             return []
         with self._lock:
+            self.by_issuer[command.issued_by] += 1
             try:
                 update = self.single.stop(command.track_id, camera=f"{command.asset}/{command.camera}")
             except StopRefused as exc:
+                logger.info("track stop %s issued by %r refused: %s", command.id, command.issued_by, exc.reason)
                 return [self._ack(command, CommandKind.TRACK_STOP, AckStatus.REJECTED, exc.reason)]
+            logger.info("track stop %s issued by %r: track %s", command.id, command.issued_by, command.track_id)
             message = self._message(update)
             self._commands.pop(command.track_id, None)
             return [self._ack(command, CommandKind.TRACK_STOP, AckStatus.DONE, None, command.track_id), message]
