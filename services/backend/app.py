@@ -21,6 +21,7 @@ from services.backend.api.system.routes import api as system_api
 from services.backend.api.system.routes import web as web_api
 from services.backend.api.tracks.routes import api as tracks_api
 from services.backend.api.users.routes import api as users_api
+from services.backend.api.video.routes import api as video_api
 from services.backend.api.zones.routes import api as zones_api
 from services.backend.http import errors
 from services.backend.http.context import EXTENSION, BackendContext
@@ -43,6 +44,7 @@ APIS: tuple[Api, ...] = (
     basemaps_api,
     overlays_api,
     stream_api,
+    video_api,
     system_api,
     web_api,
 )
@@ -57,14 +59,15 @@ def route_specs() -> list[RouteSpec]:
     return [spec for api in APIS for spec in api.specs]
 
 
-def content_security_policy(img: list[str], connect: list[str]) -> str:
-    """The CSP: no inline script, nothing framed, extra image/connect sources as configured."""
+def content_security_policy(img: list[str]) -> str:
+    """The CSP: no inline script, nothing framed, extra image sources as configured; connections to this origin only
+    (live video too: its WHEP signalling goes through the back end's own ``/whep`` proxy)."""
     directives = {
         "default-src": ["'self'"],
         "script-src": ["'self'"],
         "style-src": ["'self'", "'unsafe-inline'"],
         "img-src": ["'self'", "data:", "blob:", *img],
-        "connect-src": ["'self'", *connect],
+        "connect-src": ["'self'"],
         "media-src": ["'self'", "blob:", "mediastream:"],
         "font-src": ["'self'", "data:"],
         "object-src": ["'none'"],
@@ -84,7 +87,7 @@ def create_app(context: BackendContext) -> Flask:
         app.register_blueprint(api.blueprint)
     app.config["INUS_OPENAPI"] = json.dumps(document(route_specs(), title=TITLE, version=API_VERSION))
     errors.register(app)
-    csp = content_security_policy(context.settings.csp_img_src, context.settings.csp_connect_src)
+    csp = content_security_policy(context.settings.csp_img_src)
     http = context.metrics.http
 
     @app.before_request
@@ -99,7 +102,7 @@ def create_app(context: BackendContext) -> Flask:
         headers["X-Frame-Options"] = "DENY"
         headers["Referrer-Policy"] = "no-referrer"
         headers["Cross-Origin-Opener-Policy"] = "same-origin"
-        if request.path.startswith(("/api/", "/health")) and "Cache-Control" not in headers:
+        if request.path.startswith(("/api/", "/health", "/whep/")) and "Cache-Control" not in headers:
             headers["Cache-Control"] = "no-store"
         rule = request.url_rule.rule if request.url_rule is not None else "unmatched"
         started = g.get("started")

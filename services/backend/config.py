@@ -9,7 +9,8 @@ from pydantic import AliasChoices, Field, SecretStr, field_validator, model_vali
 from pydantic_settings import SettingsConfigDict
 
 from services.backend.security.passwords import weakness
-from shared.settings import PlatformSettings, uri_credentials_problem
+from shared.settings import FILE_SUFFIX, PlatformSettings, env_name, uri_credentials_problem
+from shared.settings import weakness as secret_weakness
 
 REPO_ROOT = Path(__file__).resolve().parents[2]
 
@@ -37,7 +38,7 @@ class BackendSettings(PlatformSettings):
     """Everything the back end can be told; every field is documented by its title."""
 
     model_config = SettingsConfigDict(env_prefix="INUS_BACKEND_", extra="forbid", populate_by_name=True)
-    secret_fields: ClassVar[frozenset[str]] = frozenset({"admin_password", "mongo_uri"})
+    secret_fields: ClassVar[frozenset[str]] = frozenset({"admin_password", "mongo_uri", "whep_upstream_token"})
 
     mode: Literal["development", "production"] = Field(
         default="development",
@@ -90,7 +91,12 @@ class BackendSettings(PlatformSettings):
         title="Folders of offline base layers (MBTiles, PMTiles, GeoTIFF files), rescanned as files come and go",
     )
     csp_img_src: list[str] = Field(default_factory=list, title="Extra image sources allowed by the CSP (map tiles)")
-    csp_connect_src: list[str] = Field(default_factory=list, title="Extra connect sources allowed by the CSP (WHEP)")
+    whep_upstream_token: SecretStr | None = Field(
+        default=None, title="Bearer token sent to ingest's WHEP endpoints (ingest's INUS_INGEST_WHEP_TOKEN; None: none)"
+    )
+    whep_upstream_timeout_s: float = Field(
+        default=10.0, gt=0, le=120, title="Longest wait for ingest's WHEP endpoint to answer a proxied request (s)"
+    )
     stream_poll_s: float = Field(default=0.25, gt=0, le=10, title="How often the live stream looks for new entries")
     stream_keepalive_s: float = Field(default=15.0, gt=0, title="Comment sent on an idle live stream every ... (s)")
     stream_gap_grace_s: float = Field(
@@ -117,6 +123,14 @@ class BackendSettings(PlatformSettings):
         if any(v < 0 for v in value.values()):
             raise ValueError("retention must be >= 0 seconds")
         return {**DEFAULT_RETENTION_S, **value}
+
+    def production_problems(self) -> list[str]:
+        """A WHEP upstream token that is set but weak (unset: ingest's WHEP endpoints are open to the back end)."""
+        if self.whep_upstream_token is None:
+            return []
+        reason = secret_weakness(self.whep_upstream_token.get_secret_value())
+        variable = env_name(type(self), "whep_upstream_token")
+        return [f"{variable} (or {variable}{FILE_SUFFIX}): refused because {reason}"] if reason else []
 
     @model_validator(mode="after")
     def _production(self) -> BackendSettings:

@@ -169,13 +169,11 @@ def start_platform(
 ) -> Platform:
     """Start the back end (HTTP on a free port) and, for ``video`` = (asset, camera), a WHEP endpoint."""
     whep = encoder = camera = None
-    connect_src: list[str] = []
     if video is not None:
         encoder = LiveEncoder(f"{video[0]}/{video[1]}", LiveConfig(codec="vp8", fps=15, bitrate_kbps=600))
         encoder.start()
-        whep = WhepServer({video: encoder}, host="127.0.0.1", port=0, cors_origins=("*",)).start()
+        whep = WhepServer({video: encoder}, host="127.0.0.1", port=0).start()  # reached through the back end
         camera = SyntheticCamera(encoder).start()
-        connect_src.append(whep.base_url)
     settings = BackendSettings(
         mongo_uri=mongo_uri,
         database=f"e2e_{uuid.uuid4().hex[:12]}",
@@ -184,7 +182,6 @@ def start_platform(
         port=0,
         instance=f"e2e{uuid.uuid4().hex[:6]}",
         webui_dir=WEBUI_DIST,
-        csp_connect_src=connect_src,
         token_cache_s=0,
         command_timeout_s=5.0,
         **(FAST if tuning is None else tuning),

@@ -84,6 +84,7 @@ async function main() {
     onBox: (cam, box, frameSeq) => cameraControl.startTrack(cam, box, frameSeq),
     onPoint: (cam, pixel) => cameraControl.pointAtPixel(cam, pixel),
     onState: (cam, s) => report.video(cam.key, s),
+    token: () => api.token,
   });
   const menu = new TopMenu($("top-menu"), settings, {
     camera: (key) => cameraControl.watch(key),

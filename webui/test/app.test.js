@@ -135,3 +135,17 @@ test("camera control: watch, next, zoom steps, point mode and stopping the newes
   assert.equal(control.selected, null);
   assert.equal(player.selected, null);
 });
+
+test("camera control: until the officer chooses, the first camera with video is shown", () => {
+  const state = new State();
+  const { control, player } = camera(state);
+  const status = (name, cameras) => ({ asset: name, kind: "uav", state: "online", cameras, status_time: "2026-01-01T00:00:00Z" });
+  state.on("asset", (a) => control.assetChanged(a));
+  state.applyAsset(status("usv1", [{ camera: "ir", modality: "thermal" }]), true);
+  assert.equal(player.selected, null); // a camera without a live video endpoint is not picked
+  state.applyAsset(status("uav1", [{ camera: "eo", modality: "rgb", whep_url: "http://ingest:8889/whep/uav1/eo" }]), true);
+  assert.equal(player.selected, "uav1/eo");
+  control.watch("");
+  state.applyAsset(status("uav1", [{ camera: "eo", modality: "rgb", whep_url: "http://ingest:8889/whep/uav1/eo" }]), true);
+  assert.equal(player.selected, null); // "no camera", chosen by the officer, stays
+});

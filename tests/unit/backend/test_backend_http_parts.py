@@ -75,8 +75,9 @@ def test_openapi_covers_every_route_spec() -> None:
     assert refs and refs <= set(doc["components"]["schemas"])
 
 
-def test_csp_has_no_inline_script_and_takes_extra_sources() -> None:
-    csp = content_security_policy(["https://tiles.example"], ["https://ingest.example:8889"])
+def test_csp_has_no_inline_script_takes_extra_image_sources_and_connects_to_its_own_origin_only() -> None:
+    csp = content_security_policy(["https://tiles.example"])
+    assert "connect-src 'self';" in csp
     assert "script-src 'self';" in csp and "unsafe-inline" not in csp.split("script-src")[1].split(";")[0]
     assert "img-src 'self' data: blob: https://tiles.example" in csp and "frame-ancestors 'none'" in csp
 

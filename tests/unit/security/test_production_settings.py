@@ -147,6 +147,23 @@ def test_ingest_refuses_a_weak_whep_token_in_production(clean_env: pytest.Monkey
     assert token is not None and token.get_secret_value() == STRONG
 
 
+def test_the_back_end_refuses_a_weak_whep_upstream_token_in_production(
+    clean_env: pytest.MonkeyPatch, tmp_path: Path
+) -> None:
+    clean_env.setenv("INUS_MODE", "production")
+    clean_env.setenv("INUS_BACKEND_ADMIN_PASSWORD", STRONG)
+    clean_env.setenv("MONGO_URI", f"mongodb://inus:{STRONG}@db:27017/")
+    assert BackendSettings().whep_upstream_token is None  # unset: ingest's WHEP is open to the back end
+    clean_env.setenv("INUS_BACKEND_WHEP_UPSTREAM_TOKEN", "token")
+    with pytest.raises(ValidationError, match="INUS_BACKEND_WHEP_UPSTREAM_TOKEN") as refused:
+        BackendSettings()
+    assert "'token'" not in str(refused.value)
+    clean_env.delenv("INUS_BACKEND_WHEP_UPSTREAM_TOKEN")
+    clean_env.setenv("INUS_BACKEND_WHEP_UPSTREAM_TOKEN_FILE", secret_file(tmp_path, "whep", STRONG))
+    token = BackendSettings().whep_upstream_token
+    assert token is not None and token.get_secret_value() == STRONG
+
+
 def test_the_stack_refuses_its_embedded_servers_and_weak_credentials(clean_env: pytest.MonkeyPatch) -> None:
     problems = production_problems(StackSettings())
     assert len(problems) == 2 and problems[0].startswith("MQTT_URL") and problems[1].startswith("MONGO_URI")

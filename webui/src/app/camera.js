@@ -15,6 +15,7 @@ export class CameraControl {
     this.menu = menu;
     this.onPointMode = onPointMode;
     this.current = null;
+    this.chosen = false;
     this.pointing = false;
   }
 
@@ -28,8 +29,12 @@ export class CameraControl {
     return this.pointing;
   }
 
-  /** Show camera `key` ("asset/camera"); "" or an unknown camera shows none. */
-  watch(key) {
+  /**
+   * Show camera `key` ("asset/camera"); "" or an unknown camera shows none. A choice of the officer's
+   * (`chosen`, the default) ends the automatic pick of the first camera with video.
+   */
+  watch(key, chosen = true) {
+    if (chosen) this.chosen = true;
     const [asset, camera] = (key || "").split("/");
     const info = asset ? this.state.camera(asset, camera) : null;
     this.current = info ? { asset, camera } : null;
@@ -49,8 +54,18 @@ export class CameraControl {
     this.watch(`${c.asset}/${c.camera}`);
   }
 
-  /** An asset's status or telemetry changed: the camera list, and the shown camera's stream. */
+  /**
+   * An asset's status or telemetry changed: the camera list, and the shown camera's stream. Until the officer
+   * chooses, the first camera with live video is shown (a fresh workstation shows video without a click).
+   */
   assetChanged(a) {
+    if (!this.current && !this.chosen) {
+      const first = this.state.cameras().find((c) => c.info.whep_url);
+      if (first) {
+        this.watch(`${first.asset}/${first.camera}`, false);
+        return;
+      }
+    }
     const cur = this.current;
     this.menu.setCameras(this.state.cameras(), cur ? `${cur.asset}/${cur.camera}` : "");
     if (cur && cur.asset === a.name) {

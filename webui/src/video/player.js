@@ -10,9 +10,16 @@ const COLOURS = { person: "#ffb020", vehicle: "#3fb6ff", vessel: "#38e0b0", unkn
 const TRACK_COLOUR = "#ff4f6d";
 const DRAG_PX = 6;
 
+/** The camera's WHEP endpoint on this origin: the back end proxies it to the ingest that serves the camera. */
+export function whepPath(asset, camera) {
+  return `/whep/${encodeURIComponent(asset)}/${encodeURIComponent(camera)}`;
+}
+
 export class Player {
-  constructor(root, settings, { onBox, onPoint, onState }) {
+  /** `token()`: the session's bearer token, sent with the WHEP requests like every API call. */
+  constructor(root, settings, { onBox, onPoint, onState, token }) {
     this.settings = settings;
+    this.token = token || (() => null);
     this.onBox = onBox;
     this.onPoint = onPoint;
     this.onState = onState || (() => {});
@@ -62,7 +69,7 @@ export class Player {
     this.connect();
   }
 
-  /** The camera's CameraInfo changed (stream state, WHEP URL, frame size). */
+  /** The camera's CameraInfo changed (stream state, frame size, the ingest's WHEP URL: reconnect through it). */
   updateInfo(info) {
     if (!this.current) return;
     const urlChanged = info.whep_url !== (this.current.info && this.current.info.whep_url);
@@ -76,16 +83,16 @@ export class Player {
     const cur = this.current;
     clearTimeout(this.retryTimer);
     if (!cur) return;
-    const url = cur.info && cur.info.whep_url;
-    if (!url) {
+    if (!(cur.info && cur.info.whep_url)) {
       setText(this.caption, `${cur.key}: no live video endpoint`);
       this.onState(cur, "no-video");
       return;
     }
     setText(this.caption, `${cur.key}: connecting\u2026`);
     this.onState(cur, "connecting");
-    const session = new WhepSession(url, {
+    const session = new WhepSession(new URL(whepPath(cur.asset, cur.camera), window.location.href).toString(), {
       delayMs: this.settings.get("videoDelayMs"),
+      token: this.token(),
       onState: (s) => {
         if (this.session !== session) return;
         if (s === "failed" || s === "disconnected" || s === "closed") this.retry(`connection ${s}`);

@@ -1,0 +1,1 @@
+"""Live video: the WHEP signalling proxy to the ingest instance that serves each camera."""

@@ -1,0 +1,78 @@
+"""One HTTP exchange with an ingest WHEP endpoint: no redirects, no environment proxies, a timeout."""
+
+from __future__ import annotations
+
+import http.client
+import urllib.error
+import urllib.request
+from dataclasses import dataclass, field
+from email.message import Message
+
+MAX_REPLY_BYTES = 256 * 1024
+"""Largest reply read from an upstream (an SDP answer is a few kilobytes)."""
+
+
+class Unreachable(Exception):
+    """The upstream did not answer: refused, unresolvable, reset, or too slow (``timed_out``)."""
+
+    def __init__(self, reason: str, *, timed_out: bool = False) -> None:
+        super().__init__(reason)
+        self.timed_out = timed_out
+
+
+@dataclass(frozen=True, slots=True)
+class Reply:
+    """What the upstream answered."""
+
+    status: int
+    body: bytes
+    content_type: str | None
+    headers: dict[str, str] = field(default_factory=dict)
+
+
+class _NoRedirect(urllib.request.HTTPRedirectHandler):
+    """A redirect is an answer like any other: it is never followed to another address."""
+
+    def redirect_request(self, *_args: object, **_kwargs: object) -> None:
+        return None
+
+
+_OPENER = urllib.request.build_opener(urllib.request.ProxyHandler({}), _NoRedirect())
+_KEPT = ("Location", "ETag", "Retry-After", "Allow")
+
+
+def _reply(status: int, body: bytes, headers: Message) -> Reply:
+    kept = {name: value for name in _KEPT if (value := headers.get(name)) is not None}
+    return Reply(status, body, headers.get_content_type() if headers.get("Content-Type") else None, kept)
+
+
+def exchange(
+    method: str,
+    url: str,
+    *,
+    body: bytes | None,
+    content_type: str | None,
+    token: str | None,
+    timeout_s: float,
+) -> Reply:
+    """Send one request to ``url`` and return the reply, whatever its status; raises Unreachable."""
+    headers = {"Accept": "application/sdp, text/plain"}
+    if content_type is not None:
+        headers["Content-Type"] = content_type
+    if token is not None:
+        headers["Authorization"] = f"Bearer {token}"
+    request = urllib.request.Request(url, data=body, headers=headers, method=method)
+    try:
+        with _OPENER.open(request, timeout=timeout_s) as response:
+            return _reply(response.status, response.read(MAX_REPLY_BYTES), response.headers)
+    except urllib.error.HTTPError as exc:
+        with exc:
+            return _reply(exc.code, exc.read(MAX_REPLY_BYTES), exc.headers)
+    except TimeoutError as exc:
+        raise Unreachable(f"no answer within {timeout_s:g} s", timed_out=True) from exc
+    except urllib.error.URLError as exc:
+        if isinstance(exc.reason, TimeoutError):
+            raise Unreachable(f"no answer within {timeout_s:g} s", timed_out=True) from exc
+        raise Unreachable(str(exc.reason)) from exc
+    except (OSError, http.client.HTTPException) as exc:  # reset, closed mid-reply, or not HTTP at all
+        raise Unreachable(str(exc) or type(exc).__name__) from exc
