@@ -19,12 +19,24 @@ from services.backend.server import HttpServer
 from services.backend.service import Backend
 from shared.bus import BusSettings
 from shared.runtime import configure_logging
+from shared.settings import env_name
 
 logger = logging.getLogger("services.backend")
 
 
 def _terminate(_signum: int, _frame: FrameType | None) -> None:
     raise SystemExit(0)
+
+
+def workstation_line(url: str, settings: BackendSettings, generated_password: str | None) -> str:
+    """The one line that tells a person where the workstation is and how to log in."""
+    if generated_password is not None:
+        login = f"{settings.admin_username} / {generated_password}"
+    elif settings.admin_password is not None:
+        login = f"{settings.admin_username} / the password of {env_name(BackendSettings, 'admin_password')}"
+    else:
+        login = f"{settings.admin_username} (an existing account, its password unchanged)"
+    return f"INUS workstation: {url}  login: {login}"
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -47,7 +59,9 @@ def main(argv: list[str] | None = None) -> int:
     try:
         with contextlib.suppress(KeyboardInterrupt):
             backend.start()
-            HttpServer(backend.app, settings).run()
+            server = HttpServer(backend.app, settings)
+            print(workstation_line(server.public_url, settings, backend.generated_password), flush=True)
+            server.run()
     finally:
         backend.stop()
     return 0

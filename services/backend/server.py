@@ -44,6 +44,12 @@ class HttpServer:
         """Base URL of the server."""
         return f"http://{self.host}:{self.port}"
 
+    @property
+    def public_url(self) -> str:
+        """Where a browser on this machine opens it (loopback for a server bound to every address)."""
+        host = "127.0.0.1" if self.host in ("0.0.0.0", "", "::") else self.host
+        return f"http://{host}:{self.port}"
+
     def run(self) -> None:
         """Serve until stopped."""
         logger.info("serving HTTP on %s (%s)", self.url, self.kind)

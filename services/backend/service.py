@@ -69,6 +69,8 @@ class Backend:
         )
         self.ingest.listeners.append(self.hub.wake)
         self.batcher: Batcher | None = None
+        self.generated_password: str | None = None
+        """The initial admin's password when this start generated it (development mode), to show once."""
         db = self.store.db
         self.housekeeping = [
             Periodic("command-timeouts", COMMAND_SWEEP_S, lambda: expire_commands(db, self.hub.wake)),
@@ -107,13 +109,7 @@ class Backend:
     def start(self) -> Backend:
         """Prepare the store (indexes, initial admin), then consume the bus and follow the stream."""
         self._setup_store()
-        generated = ensure_admin(db=self.store.db, settings=self.settings)
-        if generated is not None:
-            logger.warning(
-                "created admin %r with the generated password %s (development mode: set INUS_BACKEND_ADMIN_PASSWORD)",
-                self.settings.admin_username,
-                generated,
-            )
+        self.generated_password = ensure_admin(db=self.store.db, settings=self.settings)
         self.hub.start()
         self.batcher = Batcher(
             self.ingest.store,

@@ -3,9 +3,10 @@
 from __future__ import annotations
 
 import json
+import os
 import sys
 from pathlib import Path
-from typing import Any, Literal
+from typing import Any
 
 import yaml
 from pydantic import AliasChoices, BaseModel, ConfigDict, Field, field_validator, model_validator
@@ -50,6 +51,8 @@ RUN_DIR = "{run_dir}"
 """Replaced in child commands and environment values by the stack's run folder."""
 
 _SIM_FILES = f"{RUN_DIR}/sim"
+INGEST_WHEP_PORT = 8889
+"""Ingest's default WHEP port (``INUS_INGEST_WHEP_PORT`` changes it for the stack's ingest and simulators alike)."""
 OPERATOR_BASEMAPS = Path(__file__).resolve().parents[2] / "basemaps"
 """Where the operator drops base-layer files for the local stack (beside the demo's own, made by sim-prepare)."""
 _DEMO_ENV = {
@@ -68,6 +71,11 @@ _DEMO_ENV = {
 }
 
 
+def ingest_whep_base_url() -> str:
+    """Where the stack's ingest serves WHEP, for the simulated assets' status: its port as the environment sets it."""
+    return f"http://127.0.0.1:{os.environ.get('INUS_INGEST_WHEP_PORT') or INGEST_WHEP_PORT}"
+
+
 def default_children() -> list[ChildConfig]:
     """The simulated world's ground and calibrations, every service, then the simulated assets of the demo."""
     prepare = ChildConfig(
@@ -77,7 +85,7 @@ def default_children() -> list[ChildConfig]:
         restart=False,
     )
     services = [ChildConfig(name=name, env=_DEMO_ENV.get(name, {})) for name in DEFAULT_SERVICES]
-    video = {"INUS_SIM_WORLD_WHEP_BASE_URL": "http://127.0.0.1:8889"}  # ingest's default WHEP server
+    video = {"INUS_SIM_WORLD_WHEP_BASE_URL": ingest_whep_base_url()}
     assets = [
         ChildConfig(name=name, command=[sys.executable, *argv], env=video) for name, argv in SIMULATED_ASSETS.items()
     ]
@@ -107,8 +115,10 @@ class StackSettings(BaseSettings):
     mongo_uri: str | None = Field(
         default=None, validation_alias="MONGO_URI", title="Use this MongoDB instead of starting nx-27017"
     )
-    broker: Literal["auto", "mosquitto", "amqtt"] = Field(
-        default="auto", title="Embedded broker: mosquitto if installed (auto), or amqtt (MQTT 3.1.1 only)"
+    mosquitto: str = Field(
+        default="mosquitto",
+        min_length=1,
+        title="Mosquitto binary the stack runs unless MQTT_URL is set (a name on PATH or in sbin, or a path)",
     )
     mqtt_port: int = Field(default=1883, ge=0, le=65535, title="Embedded broker port (0 or taken: a free one)")
     mongo_port: int = Field(default=27017, ge=0, le=65535, title="nx-27017 port (0 or taken: a free one)")

@@ -22,10 +22,7 @@ logger = logging.getLogger(__name__)
 
 
 class AvailabilityWatcher:
-    """Follows every service instance's retained availability on the broker at ``url``.
-
-    It speaks MQTT 3.1.1 so that it works on the embedded amqtt broker too; paho reconnects by itself.
-    """
+    """Follows every service instance's retained availability on the broker at ``url`` (paho reconnects)."""
 
     def __init__(
         self,

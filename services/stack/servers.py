@@ -1,8 +1,7 @@
-"""How to run the embedded servers: mosquitto (dev config), amqtt, nx-27017; ports and readiness probes."""
+"""How to run the embedded servers: mosquitto (dev config), nx-27017; ports and readiness probes."""
 
 from __future__ import annotations
 
-import importlib.util
 import os
 import shutil
 import socket
@@ -42,15 +41,16 @@ def pick_port(wanted: int, host: str = LOOPBACK) -> int:
     return free_port(host)
 
 
-def find_mosquitto() -> str | None:
-    """Path of the ``mosquitto`` binary (also looked for in sbin directories), or None."""
+MOSQUITTO_MISSING = (
+    "no MQTT broker: the platform speaks MQTT v5 and needs Mosquitto; install the Debian package mosquitto"
+    " (apt-get install mosquitto), or point MQTT_URL at a running broker"
+)
+
+
+def find_mosquitto(name: str = "mosquitto") -> str | None:
+    """Path of the Mosquitto binary ``name`` (a path, or a name also looked for in sbin directories), or None."""
     path = os.pathsep.join([os.environ.get("PATH", ""), *_SBIN])
-    return shutil.which("mosquitto", path=path)
-
-
-def amqtt_installed() -> bool:
-    """Whether the amqtt package can be imported."""
-    return importlib.util.find_spec("amqtt") is not None
+    return shutil.which(name, path=path)
 
 
 def find_nx() -> str:
@@ -70,11 +70,6 @@ def mosquitto_dev_command(binary: str, port: int, run_dir: Path) -> list[str]:
     render = [sys.executable, "-m", "broker.conf", "--port", f"1883={port}", "--host", LOOPBACK, "--out", str(conf)]
     subprocess.run(render, check=True, timeout=30)  # the broker's own renderer, run as a tool like mosquitto itself
     return [binary, "-c", str(conf)]
-
-
-def amqtt_command(port: int) -> list[str]:
-    """Command that runs the embedded amqtt broker on ``port``."""
-    return [sys.executable, "-m", "services.stack.amqtt_broker", "--host", LOOPBACK, "--port", str(port)]
 
 
 def nx_command(binary: str, port: int, data_dir: Path) -> list[str]:

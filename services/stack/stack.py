@@ -107,25 +107,10 @@ class Stack:
         if self.settings.mqtt_url:
             logger.info("using the broker at MQTT_URL (%s)", _redact(self.settings.mqtt_url))
             return self.settings.mqtt_url
-        kind = self.settings.broker
-        binary = servers.find_mosquitto() if kind in ("auto", "mosquitto") else None
-        if binary is not None:
-            command: Callable[[int], list[str]] = functools.partial(
-                servers.mosquitto_dev_command, binary, run_dir=run_dir
-            )
-        elif kind == "mosquitto":
-            raise servers.ServerUnavailable("broker=mosquitto but no mosquitto binary is installed")
-        elif servers.amqtt_installed():
-            logger.warning(
-                "no mosquitto binary: starting amqtt, which speaks MQTT 3.1.1 only, so MQTT v5"
-                " clients (the platform's bus) will be refused; install mosquitto for the full stack"
-            )
-            command = servers.amqtt_command
-        else:
-            raise servers.ServerUnavailable(
-                "no broker: install mosquitto (apt-get install mosquitto) or amqtt (pip install amqtt),"
-                " or point MQTT_URL at a running broker"
-            )
+        binary = servers.find_mosquitto(self.settings.mosquitto)
+        if binary is None:
+            raise servers.ServerUnavailable(f"{servers.MOSQUITTO_MISSING} ({self.settings.mosquitto} not found)")
+        command = functools.partial(servers.mosquitto_dev_command, binary, run_dir=run_dir)
         port = self._server(
             "broker", self.settings.mqtt_port, command, lambda p: servers.port_open(servers.LOOPBACK, p)
         )

@@ -42,8 +42,11 @@ ERROR_CODES = {
     "last_admin",
     "rate_limited",
     "invalid_overlay",
+    "video_refused",
 }
 """The 4xx codes of docs/api.md."""
+for _media in ("application/sdp", "application/trickle-ice-sdpfrag"):  # WHEP signalling: text sent as raw bytes
+    schemathesis.serializer.alias(_media, "application/octet-stream")
 STREAMING = "/api/v1/stream"
 """The live stream never ends by itself: left out of the generated calls (its errors are checked below)."""
 LOGOUT = "/api/v1/auth/logout"

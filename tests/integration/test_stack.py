@@ -14,9 +14,7 @@ import time
 from collections.abc import Iterator
 from pathlib import Path
 
-import paho.mqtt.client as mqtt
 import pytest
-from paho.mqtt.enums import CallbackAPIVersion
 
 from services.stack import probe
 from shared.contracts import topics
@@ -239,23 +237,18 @@ def test_stack_uses_servers_given_by_environment(
     assert not any(re.search(r"started (broker|mongo)", line) for line in stack.lines)
 
 
-def test_stack_falls_back_to_amqtt_for_mqtt_311_clients(tmp_path: Path, run_stack: list[StackRun]) -> None:
-    pytest.importorskip("amqtt")
-    stack = StackRun(_config(tmp_path, [], broker="amqtt"), _env(MONGO_URI="mongodb://127.0.0.1:9"))
+def test_without_mosquitto_the_stack_stops_and_names_the_debian_package(
+    tmp_path: Path, run_stack: list[StackRun]
+) -> None:
+    children: list[dict[str, object]] = [{"name": "never", "command": [sys.executable, "-c", "print('started')"]}]
+    missing = str(tmp_path / "no-such-mosquitto")
+    stack = StackRun(_config(tmp_path, children, mosquitto=missing), _env(MONGO_URI="mongodb://127.0.0.1:9"))
     run_stack.append(stack)
-    stack.expect(r"starting amqtt, which speaks MQTT 3\.1\.1 only")
-    url = stack.expect(r"stack up: MQTT_URL=mqtt://127\.0\.0\.1:(\d+)")
-    client = mqtt.Client(CallbackAPIVersion.VERSION2, protocol=mqtt.MQTTv311)
-    connected = threading.Event()
-    client.on_connect = lambda *_args: connected.set()
-    client.connect("127.0.0.1", int(url.group(1)))
-    client.loop_start()
-    try:
-        assert connected.wait(5)
-    finally:
-        client.disconnect()
-        client.loop_stop()
-    assert stack.stop(signal.SIGTERM, 10) == 0
+    assert stack.process.wait(timeout=30) == 1
+    stack.drain()
+    failure = next((line for line in stack.lines if "could not start" in line), "")
+    assert "needs Mosquitto" in failure and "apt-get install mosquitto" in failure and missing in failure, stack.lines
+    assert not any("[never] started" in line for line in stack.lines)
 
 
 def test_probe_reads_the_retained_availability(mqtt_broker: SecuredBroker, monkeypatch: pytest.MonkeyPatch) -> None:

@@ -87,6 +87,8 @@ def _operation(spec: RouteSpec, refs: dict[tuple[type[BaseModel], str], Any]) ->
         codes.add(404)
     if spec.method == "POST" and "/commands/" in spec.rule:
         codes.add(503)
+    if spec.rule.startswith("/whep/"):
+        codes |= {502, 503, 504}  # the video proxy: its upstream refused, busy, or did not answer
     if spec.rule.endswith("/auth/login"):
         codes |= {401, 429}
     for code in sorted(codes):

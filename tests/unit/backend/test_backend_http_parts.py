@@ -10,6 +10,7 @@ import pytest
 from flask import Flask
 from pydantic import ValidationError
 
+from services.backend.__main__ import workstation_line
 from services.backend.api.common import parse_box
 from services.backend.api.events.models import EventQuery
 from services.backend.app import content_security_policy, route_specs
@@ -98,3 +99,12 @@ def test_settings_refuse_unknown_retention_and_weak_production_secrets(tmp_path:
     with pytest.raises(ValidationError):
         BackendSettings(unknown_field=1)  # type: ignore[call-arg]
     assert BackendSettings(mode="production", admin_password="tangerine-orbit-42", mongo_uri=STRONG_URI).production
+
+
+def test_the_workstation_line_names_the_url_and_how_to_log_in() -> None:
+    url = "http://127.0.0.1:8080"
+    generated = workstation_line(url, BackendSettings(), "s3cret-once")
+    assert generated == "INUS workstation: http://127.0.0.1:8080  login: admin / s3cret-once"
+    given = workstation_line(url, BackendSettings(admin_password="from-the-environment"), None)
+    assert given.endswith("login: admin / the password of INUS_BACKEND_ADMIN_PASSWORD")
+    assert "from-the-environment" not in given

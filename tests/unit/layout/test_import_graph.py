@@ -174,7 +174,7 @@ def third_party(folders: tuple[str, ...]) -> dict[str, list[str]]:
             top = i.module.split(".", maxsplit=1)[0]
             if not top or top in sys.stdlib_module_names or is_project(i.module):
                 continue
-            # a module of an extra that is not installed here goes by its own name (amqtt)
+            # a module of an extra that is not installed here goes by its own name
             name = dists.get(top, [top])[0]
             found.setdefault(normalise(name), []).append(where(i))
     return found
@@ -187,7 +187,6 @@ def test_runtime_dependencies_are_what_the_services_import() -> None:
     used = third_party(("services", "shared", "broker"))
     missing = {d: places[:2] for d, places in used.items() if d not in runtime and d not in optional}
     assert missing == {}, "imported at run time but not a dependency"
-    # an optional extra is allowed at run time only where the service says how to do without it
-    assert {d for d in used if d not in runtime} <= {"amqtt"}
+    assert {d for d in used if d not in runtime} == set(), "a service needs an optional extra"
     unused = runtime - set(used) - {normalise(n) for n in NOT_IMPORTED}
     assert unused == set(), "runtime dependencies that no service imports (move them to an extra)"
