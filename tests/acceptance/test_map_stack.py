@@ -9,18 +9,8 @@
 
 from __future__ import annotations
 
-import json
 import math
-import os
 import re
-import signal
-import subprocess
-import sys
-import threading
-import urllib.error
-import urllib.request
-from collections.abc import Iterator
-from dataclasses import dataclass, field
 from datetime import datetime
 from pathlib import Path
 from typing import Any
@@ -35,117 +25,16 @@ from pyproj import Transformer
 from services.backend.overlays.features import Feature
 from services.backend.overlays.kml import read_kml, write_kml
 from services.sim.world.texture import ALBEDO_BGR, Material
-from services.stack.servers import free_port
-from tests.e2e.harness import CHROMIUM, CHROMIUM_ARGS, artifacts_dir
+from tests.acceptance.shipped import Stack
 from tests.polling import wait_until
 
 pytestmark = [pytest.mark.slow, pytest.mark.browser, pytest.mark.timeout(900)]
 
-ROOT = Path(__file__).resolve().parents[2]
-PASSWORD = "acceptance-admin-pass-25"
 TMS = morecantile.tms.get("WebMercatorQuad")
 TO_MERCATOR = Transformer.from_crs("EPSG:4326", "EPSG:3857", always_xy=True)
 ASPHALT = np.array(ALBEDO_BGR[Material.ASPHALT], float)
 PAINT = np.array(ALBEDO_BGR[Material.PAINT], float)
 ORTHO = "world-orthophoto"
-
-
-@dataclass
-class Stack:
-    """The running stack: its workstation URL, an admin token and its output."""
-
-    url: str
-    process: subprocess.Popen[str]
-    lines: list[str] = field(default_factory=list)
-    token: str = ""
-
-    def api(self, path: str, *, raw: bool = False) -> Any:
-        req = urllib.request.Request(self.url + path, headers={"Authorization": f"Bearer {self.token}"})
-        with urllib.request.urlopen(req, timeout=30) as res:
-            body = res.read()
-            return (res.status, body) if raw else json.loads(body)
-
-
-def _read(process: subprocess.Popen[str], lines: list[str]) -> None:
-    assert process.stdout is not None
-    for line in process.stdout:
-        lines.append(line.rstrip())
-
-
-@pytest.fixture(scope="module")
-def stack(tmp_path_factory: pytest.TempPathFactory) -> Iterator[Stack]:
-    """``python -m services.stack`` on free ports, as a user starts it (only ports and the admin password set)."""
-    port = free_port()
-    env = {
-        **os.environ,
-        "INUS_BACKEND_PORT": str(port),
-        "INUS_BACKEND_ADMIN_PASSWORD": PASSWORD,
-        "INUS_STACK_MQTT_PORT": "0",
-        "INUS_STACK_MONGO_PORT": "0",
-        "INUS_INGEST_WHEP_PORT": str(free_port()),
-        "INUS_STACK_RUN_DIR": str(tmp_path_factory.mktemp("stack")),
-        "PYTHONUNBUFFERED": "1",
-    }
-    process = subprocess.Popen(
-        [sys.executable, "-m", "services.stack"],
-        cwd=ROOT,
-        env=env,
-        stdout=subprocess.PIPE,
-        stderr=subprocess.STDOUT,
-        text=True,
-        start_new_session=True,
-    )
-    s = Stack(f"http://127.0.0.1:{port}", process)
-    threading.Thread(target=_read, args=(process, s.lines), daemon=True).start()
-
-    def healthy() -> bool:
-        if process.poll() is not None:
-            raise AssertionError("the stack exited:\n" + "\n".join(s.lines[-40:]))
-        try:
-            with urllib.request.urlopen(s.url + "/health", timeout=5) as res:
-                return res.status == 200
-        except (urllib.error.URLError, OSError):
-            return False
-
-    try:
-        assert wait_until(healthy, timeout=300, step=1.0), "the back end never became healthy"
-        body = json.dumps({"username": "admin", "password": PASSWORD}).encode()
-        req = urllib.request.Request(
-            s.url + "/api/v1/auth/login", data=body, headers={"Content-Type": "application/json"}
-        )
-        with urllib.request.urlopen(req, timeout=10) as res:
-            s.token = json.loads(res.read())["token"]
-        yield s
-    finally:
-        os.killpg(process.pid, signal.SIGTERM)
-        try:
-            process.wait(60)
-        except subprocess.TimeoutExpired:
-            os.killpg(process.pid, signal.SIGKILL)
-            process.wait(10)
-
-
-@pytest.fixture(scope="module")
-def page(stack: Stack) -> Iterator[Any]:
-    """The admin's workstation page in headless Chromium (downloads allowed)."""
-    from playwright.sync_api import sync_playwright
-
-    with sync_playwright() as pw:
-        browser = pw.chromium.launch(executable_path=CHROMIUM, args=CHROMIUM_ARGS, headless=True)
-        context = browser.new_context(viewport={"width": 1600, "height": 900}, accept_downloads=True)
-        p = context.new_page()
-        errors: list[str] = []
-        p.on("pageerror", lambda e: errors.append(str(e)))
-        p.goto(stack.url + "/")
-        p.fill("#login-user", "admin")
-        p.fill("#login-pass", PASSWORD)
-        p.click("#login-submit")
-        p.wait_for_selector("body.ready", timeout=20_000)
-        try:
-            yield p
-        finally:
-            assert not errors, errors
-            browser.close()
 
 
 def go_to(page: Any, text: str) -> None:
@@ -209,7 +98,9 @@ def vehicles_seen(stack: Stack, minimum: int) -> list[dict[str, Any]]:
     return found[:30] if len(found) >= minimum else []
 
 
-def test_the_demo_base_layer_is_under_the_assets_and_its_roads_carry_the_vehicles(stack: Stack, page: Any) -> None:
+def test_the_demo_base_layer_is_under_the_assets_and_its_roads_carry_the_vehicles(
+    stack: Stack, page: Any, shots: Path
+) -> None:
     listed = stack.api("/api/v1/basemaps")
     assert {b["id"] for b in listed["items"]} >= {ORTHO, "harbour-chart"}, listed
     page.wait_for_selector("#asset-list [data-asset='uav1']", timeout=60_000)
@@ -224,7 +115,7 @@ def test_the_demo_base_layer_is_under_the_assets_and_its_roads_carry_the_vehicle
         " return tiles.some((t) => t.left <= x && x < t.right && t.top <= y && y < t.bottom); }); }"
     )
     assert sum(over) >= 1, over
-    page.screenshot(path=str(artifacts_dir() / "map-demo-orthophoto.png"))
+    page.screenshot(path=str(shots / "map-demo-orthophoto.png"))
 
     seen = wait_until(lambda: vehicles_seen(stack, 3), timeout=420, step=3.0)
     assert seen, ("the UAV's camera localized too few vehicles", stack.api("/api/v1/objects?limit=50")["items"][:5])

@@ -1,0 +1,148 @@
+"""The shipped stack as a user starts it (``python -m services.stack``, what ``make demo`` runs) and Chromium.
+
+One stack serves the whole session; each test file gets its own logged-in page. Only ports and the run folder
+differ from ``make demo``: the admin logs in with the password the back end prints.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import re
+import shutil
+import signal
+import subprocess
+import sys
+import threading
+import urllib.error
+import urllib.request
+from collections.abc import Iterator
+from pathlib import Path
+from typing import Any
+
+import pytest
+
+from services.stack.servers import free_port
+from tests.acceptance.shipped import Stack
+from tests.e2e.harness import CHROMIUM, CHROMIUM_ARGS
+from tests.polling import wait_until
+
+ROOT = Path(__file__).resolve().parents[2]
+WORKSTATION_LINE = re.compile(r"INUS workstation: (\S+)  login: (\S+) / (\S+)$")
+"""The one line the back end prints for a person: the workstation's URL and the admin's login."""
+UNSET = ("INUS_BACKEND_ADMIN_PASSWORD", "INUS_BACKEND_ADMIN_PASSWORD_FILE", "MQTT_URL", "MONGO_URI", "INUS_MODE")
+"""What a fresh shell does not have: the stack starts its own servers and generates the admin's password."""
+
+
+def _read(process: subprocess.Popen[str], lines: list[str]) -> None:
+    assert process.stdout is not None
+    for line in process.stdout:
+        lines.append(line.rstrip())
+
+
+def _login_line(s: Stack) -> re.Match[str] | None:
+    if s.process.poll() is not None:
+        raise AssertionError("the stack exited:\n" + "\n".join(s.lines[-40:]))
+    return next((m for line in list(s.lines) if (m := WORKSTATION_LINE.search(line))), None)
+
+
+def _healthy(s: Stack) -> bool:
+    if s.process.poll() is not None:
+        raise AssertionError("the stack exited:\n" + "\n".join(s.lines[-40:]))
+    try:
+        with urllib.request.urlopen(s.url + "/health", timeout=5) as res:
+            return res.status == 200
+    except (urllib.error.URLError, OSError):
+        return False
+
+
+@pytest.fixture(scope="session")
+def stack(tmp_path_factory: pytest.TempPathFactory) -> Iterator[Stack]:
+    """``python -m services.stack`` on free ports; the admin's login read from the line the back end prints."""
+    port = free_port()
+    env = {k: v for k, v in os.environ.items() if k not in UNSET}
+    env.update(
+        {
+            "INUS_BACKEND_PORT": str(port),
+            "INUS_STACK_MQTT_PORT": "0",
+            "INUS_STACK_MONGO_PORT": "0",
+            "INUS_INGEST_WHEP_PORT": str(free_port()),
+            "INUS_STACK_RUN_DIR": str(tmp_path_factory.mktemp("stack")),
+            "PYTHONUNBUFFERED": "1",
+        }
+    )
+    process = subprocess.Popen(
+        [sys.executable, "-m", "services.stack"],
+        cwd=ROOT,
+        env=env,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.STDOUT,
+        text=True,
+        start_new_session=True,
+    )
+    s = Stack(f"http://127.0.0.1:{port}", process)
+    threading.Thread(target=_read, args=(process, s.lines), daemon=True).start()
+    try:
+        assert wait_until(lambda: _healthy(s), timeout=300, step=1.0), "the back end never became healthy"
+        printed = wait_until(lambda: _login_line(s), timeout=10, step=0.2)
+        assert printed, "the back end printed no workstation line:\n" + "\n".join(s.lines[-40:])
+        assert printed[1] == s.url, printed[0]
+        s.username, s.password = printed[2], printed[3]
+        body = json.dumps({"username": s.username, "password": s.password}).encode()
+        req = urllib.request.Request(
+            s.url + "/api/v1/auth/login", data=body, headers={"Content-Type": "application/json"}
+        )
+        with urllib.request.urlopen(req, timeout=10) as res:
+            s.token = json.loads(res.read())["token"]
+        yield s
+    finally:
+        os.killpg(process.pid, signal.SIGTERM)
+        try:
+            process.wait(60)
+        except subprocess.TimeoutExpired:
+            os.killpg(process.pid, signal.SIGKILL)
+            process.wait(10)
+
+
+@pytest.fixture(scope="session")
+def shots(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """Where screenshots go: $INUS_ACCEPTANCE_SHOTS, else a folder of the pytest run (printed)."""
+    given = os.environ.get("INUS_ACCEPTANCE_SHOTS")
+    path = Path(given) if given else tmp_path_factory.mktemp("shots")
+    path.mkdir(parents=True, exist_ok=True)
+    print(f"\nscreenshots: {path}")
+    return path
+
+
+@pytest.fixture(scope="session")
+def browser() -> Iterator[Any]:
+    """Headless Debian Chromium through Playwright."""
+    if shutil.which(CHROMIUM) is None:
+        pytest.fail("Debian's chromium is missing: apt-get install chromium (make system-deps)")
+    from playwright.sync_api import sync_playwright
+
+    with sync_playwright() as pw:
+        b = pw.chromium.launch(executable_path=CHROMIUM, args=CHROMIUM_ARGS, headless=True)
+        try:
+            yield b
+        finally:
+            b.close()
+
+
+@pytest.fixture(scope="module")
+def page(stack: Stack, browser: Any) -> Iterator[Any]:
+    """A fresh workstation page of this test file, logged in as the admin the back end printed (no page errors)."""
+    context = browser.new_context(viewport={"width": 1600, "height": 900}, accept_downloads=True)
+    p = context.new_page()
+    errors: list[str] = []
+    p.on("pageerror", lambda e: errors.append(str(e)))
+    p.goto(stack.url + "/")
+    p.fill("#login-user", stack.username)
+    p.fill("#login-pass", stack.password)
+    p.click("#login-submit")
+    p.wait_for_selector("body.ready", timeout=20_000)
+    try:
+        yield p
+    finally:
+        context.close()
+        assert not errors, errors
