@@ -1,6 +1,7 @@
 // The video player: WHEP video, the box overlay synced to frames by capture time, box drawing and clicks.
 
 import { BoxTimeline } from "../core/timeline.js";
+import { BoxLag } from "../core/boxlag.js";
 import { contentRect, dragToBox, toDisplay, toImage } from "../core/scale.js";
 import { backoff } from "../core/sse.js";
 import { el, setText } from "../core/dom.js";
@@ -9,6 +10,7 @@ import { WhepSession } from "./whep.js";
 const COLOURS = { person: "#ffb020", vehicle: "#3fb6ff", vessel: "#38e0b0", unknown: "#d0d6de" };
 const TRACK_COLOUR = "#ff4f6d";
 const DRAG_PX = 6;
+const DELAY_STEP_MS = 100;
 
 /** The camera's WHEP endpoint on this origin: the back end proxies it to the ingest that serves the camera. */
 export function whepPath(asset, camera) {
@@ -32,6 +34,8 @@ export class Player {
     this.root = el("div", { class: "player" }, this.video, this.canvas, this.caption);
     root.append(this.root);
     this.timeline = new BoxTimeline();
+    this.lag = new BoxLag();
+    this.delayMs = settings.get("videoDelayMs");
     this.current = null;
     this.session = null;
     this.failures = 0;
@@ -46,7 +50,7 @@ export class Player {
     this.bindPointer();
     this.loop();
     settings.on("change", (c) => {
-      if ("videoDelayMs" in c && this.session) this.session.setDelay(settings.get("videoDelayMs"));
+      if ("videoDelayMs" in c) this.adaptDelay(true);
     });
     new ResizeObserver(() => this.resize()).observe(this.root);
   }
@@ -60,6 +64,8 @@ export class Player {
     }
     await this.leave();
     this.timeline.clear();
+    this.lag.clear();
+    this.delayMs = this.settings.get("videoDelayMs");
     this.current = key ? { key, asset, camera, info } : null;
     this.failures = 0;
     if (!key) {
@@ -91,7 +97,7 @@ export class Player {
     setText(this.caption, `${cur.key}: connecting\u2026`);
     this.onState(cur, "connecting");
     const session = new WhepSession(new URL(whepPath(cur.asset, cur.camera), window.location.href).toString(), {
-      delayMs: this.settings.get("videoDelayMs"),
+      delayMs: this.delayMs,
       token: this.token(),
       onState: (s) => {
         if (this.session !== session) return;
@@ -141,6 +147,21 @@ export class Player {
   addBox(asset, camera, key, captureMs, item) {
     if (!this.current || this.current.asset !== asset || this.current.camera !== camera) return;
     this.timeline.add(key, captureMs, item);
+    if (item) {
+      this.lag.add(captureMs, Date.now() + this.settings.get("clockOffsetMs"));
+      this.adaptDelay(false);
+    }
+  }
+
+  /**
+   * Hold the video as long as the boxes take to arrive (at least the configured video delay), so each box
+   * is in before its frame shows; changed in steps of DELAY_STEP_MS, or at once when `force`d.
+   */
+  adaptDelay(force) {
+    const wanted = this.lag.delayFor(this.settings.get("videoDelayMs"));
+    if (!force && Math.abs(wanted - this.delayMs) < DELAY_STEP_MS) return;
+    this.delayMs = wanted;
+    if (this.session) this.session.setDelay(wanted);
   }
 
   setCommand(allowed) {
@@ -227,7 +248,7 @@ export class Player {
     if (metadata && typeof metadata.receiveTime === "number" && metadata.receiveTime > 0) {
       return performance.timeOrigin + metadata.receiveTime + offset;
     }
-    return Date.now() - this.settings.get("videoDelayMs") + offset;
+    return Date.now() - this.delayMs + offset;
   }
 
   loop() {
@@ -240,7 +261,7 @@ export class Player {
     if ("requestVideoFrameCallback" in HTMLVideoElement.prototype) this.video.requestVideoFrameCallback(onFrame);
     const tick = () => {
       // no frame for a while (no video, or a stalled stream): draw against the wall clock so boxes still show
-      if (performance.now() - this.lastFrameAt > 500) this.draw(Date.now() - this.settings.get("videoDelayMs"));
+      if (performance.now() - this.lastFrameAt > 500) this.draw(Date.now() - this.delayMs);
       else if (this.drag) this.draw(this.frameMs);
       this.timeline.prune(Date.now());
       requestAnimationFrame(tick);
