@@ -30,6 +30,10 @@ from tests.polling import wait_until
 ROOT = Path(__file__).resolve().parents[2]
 WORKSTATION_LINE = re.compile(r"INUS workstation: (\S+)  login: (\S+) / (\S+)$")
 """The one line the back end prints for a person: the workstation's URL and the admin's login."""
+FIRST = "test_video_stack.py"
+"""Run first on the fresh stack: the officer's first look (the other files leave zones, layers and alerts)."""
+READY_S = 60.0
+"""Readiness: from the login click to the workstation's ready state (a loaded machine loads its lists slowly)."""
 UNSET = ("INUS_BACKEND_ADMIN_PASSWORD", "INUS_BACKEND_ADMIN_PASSWORD_FILE", "MQTT_URL", "MONGO_URI", "INUS_MODE")
 """What a fresh shell does not have: the stack starts its own servers and generates the admin's password."""
 
@@ -56,10 +60,20 @@ def _healthy(s: Stack) -> bool:
         return False
 
 
+def pytest_collection_modifyitems(items: list[pytest.Item]) -> None:
+    """The acceptance files in their order (FIRST, then the others by name), other tests where they were."""
+    here = Path(__file__).parent
+    places = [i for i, item in enumerate(items) if item.path.parent == here]
+    ordered = sorted((items[i] for i in places), key=lambda item: item.path.name != FIRST)
+    for i, item in zip(places, ordered, strict=True):
+        items[i] = item
+
+
 @pytest.fixture(scope="session")
 def stack(tmp_path_factory: pytest.TempPathFactory) -> Iterator[Stack]:
     """``python -m services.stack`` on free ports; the admin's login read from the line the back end prints."""
     port = free_port()
+    run_dir = tmp_path_factory.mktemp("stack")
     env = {k: v for k, v in os.environ.items() if k not in UNSET}
     env.update(
         {
@@ -67,7 +81,7 @@ def stack(tmp_path_factory: pytest.TempPathFactory) -> Iterator[Stack]:
             "INUS_STACK_MQTT_PORT": "0",
             "INUS_STACK_MONGO_PORT": "0",
             "INUS_INGEST_WHEP_PORT": str(free_port()),
-            "INUS_STACK_RUN_DIR": str(tmp_path_factory.mktemp("stack")),
+            "INUS_STACK_RUN_DIR": str(run_dir),
             "PYTHONUNBUFFERED": "1",
         }
     )
@@ -102,6 +116,9 @@ def stack(tmp_path_factory: pytest.TempPathFactory) -> Iterator[Stack]:
         except subprocess.TimeoutExpired:
             os.killpg(process.pid, signal.SIGKILL)
             process.wait(10)
+        log = run_dir / "stack-output.log"
+        log.write_text("\n".join(s.lines) + "\n", encoding="utf-8")
+        print(f"\nstack output: {log}")
 
 
 @pytest.fixture(scope="session")
@@ -140,7 +157,7 @@ def page(stack: Stack, browser: Any) -> Iterator[Any]:
     p.fill("#login-user", stack.username)
     p.fill("#login-pass", stack.password)
     p.click("#login-submit")
-    p.wait_for_selector("body.ready", timeout=20_000)
+    p.wait_for_selector("body.ready", timeout=READY_S * 1000)
     try:
         yield p
     finally:

@@ -18,10 +18,6 @@ SDP = "application/sdp"
 TRICKLE = "application/trickle-ice-sdpfrag"
 
 
-def _prefix(asset: str, camera: str) -> str:
-    return f"/whep/{asset}/{camera}"
-
-
 @api.route(
     "POST",
     "/whep/<asset>/<camera>",
@@ -39,7 +35,7 @@ def offer(asset: str, camera: str, upload: Upload) -> Response:
     if reply.status != 201:
         raise service.refusal(reply, f"{asset}/{camera}")
     session = service.session_of(endpoint, reply.headers.get("Location"))
-    headers = {"Location": f"{_prefix(asset, camera)}/{session}"}
+    headers = {"Location": f"/whep/{asset}/{camera}/{session}"}  # names checked by service.endpoint
     if "ETag" in reply.headers:
         headers["ETag"] = reply.headers["ETag"]
     return Response(reply.body, status=201, mimetype=SDP, headers=headers)
