@@ -10,6 +10,7 @@ from pymongo.errors import ConnectionFailure
 from services.backend.api.users.service import ensure_admin
 from services.backend.app import create_app
 from services.backend.batching import Batcher
+from services.backend.command_watch import CommandWatch
 from services.backend.config import BackendSettings
 from services.backend.http.context import BackendContext
 from services.backend.ingest import SUBSCRIBED, Ingest
@@ -71,6 +72,7 @@ class Backend:
         self.batcher: Batcher | None = None
         self.generated_password: str | None = None
         """The initial admin's password when this start generated it (development mode), to show once."""
+        self.command_watch = CommandWatch(self.store.db, self.metrics)
         db = self.store.db
         self.housekeeping = [
             Periodic("command-timeouts", COMMAND_SWEEP_S, lambda: expire_commands(db, self.hub.wake)),
@@ -120,6 +122,7 @@ class Backend:
         )
         for topic_filter in SUBSCRIBED:
             self.bus.subscribe_deferred(topic_filter, self.batcher.put, share_group=SHARE_GROUP)
+        self.bus.subscribe(Filters.COMMANDS, self.command_watch.handle, share_group=SHARE_GROUP)
         if self.settings.snapshot_frames:
             self.bus.subscribe_deferred(Filters.FRAMES, self.ingest.frame)
         self.bus.start()

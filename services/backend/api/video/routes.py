@@ -16,6 +16,8 @@ from services.backend.security.principals import Role
 api = Api("video", "video")
 SDP = "application/sdp"
 TRICKLE = "application/trickle-ice-sdpfrag"
+UPSTREAM_ERRORS = (502, 503, 504)
+"""The camera's ingest is unreachable or refused the back end (502), busy (503), or too slow (504)."""
 
 
 @api.route(
@@ -25,6 +27,7 @@ TRICKLE = "application/trickle-ice-sdpfrag"
     role=Role.VIEWER,
     upload=(SDP,),
     status=201,
+    errors=UPSTREAM_ERRORS,
     media=(SDP,),
 )
 def offer(asset: str, camera: str, upload: Upload) -> Response:
@@ -48,6 +51,7 @@ def offer(asset: str, camera: str, upload: Upload) -> Response:
     role=Role.VIEWER,
     upload=(TRICKLE,),
     status=204,
+    errors=UPSTREAM_ERRORS,
 )
 def trickle(asset: str, camera: str, session: str, upload: Upload) -> Response:
     """The ingest's own success (204, or 200 with an SDP fragment), else its refusal."""
@@ -65,6 +69,7 @@ def trickle(asset: str, camera: str, session: str, upload: Upload) -> Response:
     summary="Stop watching: end a video session",
     role=Role.VIEWER,
     status=204,
+    errors=UPSTREAM_ERRORS,
 )
 def leave(asset: str, camera: str, session: str) -> None:
     """204 once the ingest has ended the session."""
