@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import json
 import sys
 from pathlib import Path
 from typing import Any, Literal
@@ -11,6 +10,7 @@ import yaml
 from pydantic import AliasChoices, BaseModel, ConfigDict, Field, field_validator, model_validator
 from pydantic_settings import BaseSettings, SettingsConfigDict
 
+from services.stack.platform import load_platform
 from shared.settings.endpoints import check_tak_url
 
 DEFAULT_SERVICES = ("ingest", "detection", "tracking", "localization", "usv_fusion", "backend")
@@ -50,22 +50,17 @@ RUN_DIR = "{run_dir}"
 """Replaced in child commands and environment values by the stack's run folder."""
 
 _SIM_FILES = f"{RUN_DIR}/sim"
-OPERATOR_BASEMAPS = Path(__file__).resolve().parents[2] / "basemaps"
-"""Where the operator drops base-layer files for the local stack (beside the demo's own, made by sim-prepare)."""
-_DEMO_ENV = {
-    "backend": {"INUS_BACKEND_BASEMAP_DIRS": json.dumps([str(OPERATOR_BASEMAPS), f"{_SIM_FILES}/basemaps"])},
-    "ingest": {"INUS_INGEST_ASSETS_FILE": "services/ingest/assets.demo.yaml"},
-    "localization": {
-        "INUS_LOCALIZATION_DETECTIONS_FROM": "tracked",
-        "INUS_LOCALIZATION_GROUND": json.dumps({"kind": "grid", "path": f"{_SIM_FILES}/dem.npz"}),
-        "INUS_LOCALIZATION_CAMERAS": json.dumps(
-            {
-                key: {"calibration_file": f"{_SIM_FILES}/{key.replace('/', '-')}.json"}
-                for key in ("uav1/rgb", "mast1/thermal")
-            }
-        ),
-    },
-}
+REPO_DIR = "{repo}"
+"""Replaced in the platform description's stack values by the repository root (the stack's working folder)."""
+TAK_URL = "{tak_url}"
+"""Replaced in the Cursor-on-Target bridge's stack values by the configured TAK endpoint."""
+_REPO_ROOT = Path(__file__).resolve().parents[2]
+
+
+def described_env(name: str) -> dict[str, str]:
+    """What the platform description (services/stack/platform.yaml) gives child ``name`` in the local stack."""
+    env = load_platform().env(name, "stack")
+    return {key: value.replace(REPO_DIR, str(_REPO_ROOT)) for key, value in env.items()}
 
 
 def default_children() -> list[ChildConfig]:
@@ -76,10 +71,10 @@ def default_children() -> list[ChildConfig]:
         oneshot=True,
         restart=False,
     )
-    services = [ChildConfig(name=name, env=_DEMO_ENV.get(name, {})) for name in DEFAULT_SERVICES]
-    video = {"INUS_SIM_WORLD_WHEP_BASE_URL": "http://127.0.0.1:8889"}  # ingest's default WHEP server
+    services = [ChildConfig(name=name, env=described_env(name)) for name in DEFAULT_SERVICES]
     assets = [
-        ChildConfig(name=name, command=[sys.executable, *argv], env=video) for name, argv in SIMULATED_ASSETS.items()
+        ChildConfig(name=name, command=[sys.executable, *argv], env=described_env(name))
+        for name, argv in SIMULATED_ASSETS.items()
     ]
     return [prepare, *services, *assets]
 
@@ -89,7 +84,8 @@ EVENTS_CHILD = "events"
 
 def events_child(tak_url: str) -> ChildConfig:
     """The Cursor-on-Target bridge (``python -m services.events``), sending to ``tak_url``."""
-    return ChildConfig(name=EVENTS_CHILD, env={"INUS_EVENTS_TAK_URL": tak_url})
+    env = {key: value.replace(TAK_URL, tak_url) for key, value in described_env(EVENTS_CHILD).items()}
+    return ChildConfig(name=EVENTS_CHILD, env=env)
 
 
 class StackSettings(BaseSettings):

@@ -6,6 +6,7 @@ import functools
 import importlib.util
 import logging
 import os
+import secrets
 import shutil
 import signal
 import subprocess
@@ -19,6 +20,7 @@ from services.stack import servers
 from services.stack.config import RUN_DIR, ChildConfig, StackSettings
 from services.stack.health import AvailabilityWatcher, HealthMonitor
 from services.stack.logs import PrefixedPrinter
+from services.stack.platform import SECRET_REF, load_platform
 from services.stack.supervisor import SERVER_TIER, Backoff, Child, ChildFailed, ChildSpec, Supervisor
 
 logger = logging.getLogger(__name__)
@@ -63,6 +65,8 @@ class Stack:
         self._temp: Path | None = None
         self._watcher: AvailabilityWatcher | None = None
         self.health: HealthMonitor | None = None
+        self.secrets = {name: secrets.token_urlsafe(24) for name in load_platform().generated_secrets()}
+        """One value per run of each secret the description has the stack generate (WHEP token)."""
 
     def _run_dir(self) -> Path:
         if self.settings.run_dir is not None:
@@ -163,10 +167,14 @@ class Stack:
             "MONGO_URI": endpoints.mongo_uri,
             "PYTHONUNBUFFERED": "1",
             "PYTHONPATH": pythonpath,
-            **{key: value.replace(RUN_DIR, str(run_dir)) for key, value in config.env.items()},
+            **{key: self._expand(value, run_dir) for key, value in config.env.items()},
         }
         availability = config.availability or (config.name if config.command is None else None)
         return ChildSpec(config.name, argv, env, REPO_ROOT, restart=config.restart, availability=availability)
+
+    def _expand(self, value: str, run_dir: Path) -> str:
+        """A child's environment value with the run folder and this run's secrets filled in."""
+        return SECRET_REF.sub(lambda m: self.secrets[m.group(1)], value.replace(RUN_DIR, str(run_dir)))
 
     def _run_to_completion(self, spec: ChildSpec, timeout_s: float = 300.0) -> None:
         """Run a one-shot child (output prefixed like the others); raise when it fails."""
