@@ -1,8 +1,21 @@
 # INUS on one host: MongoDB and Mosquitto (official images), the broker's one-shot secrets job, and every
 # service built from deploy/docker/. `cp .env.example .env`, fill in the passwords, then `docker compose up -d`;
 # add `--profile sim` for the simulated assets, `--profile tak` for Cursor-on-Target to a TAK server. See
-# docs/deployment.md.
+# docs/deployment.md. The wiring (accounts, ports, settings) follows services/stack/platform.yaml, and
+# tests/unit/deploy/test_platform.py fails on any difference. One port faces the officers: the back end's HTTP
+# (workstation, API and /whep/ signalling, proxied to ingest); ingest runs on the host's network so that WebRTC
+# media reaches the browsers directly over ICE.
 name: inus
+
+# The project network with a fixed subnet: its gateway (the host side) is where host-networked ingest binds its
+# WHEP server, so the back end reaches it and nothing outside the host does. Change both here and in
+# services/stack/platform.yaml (compose_gateway) if the subnet is taken.
+networks:
+  default:
+    ipam:
+      config:
+        - subnet: 172.30.89.0/24
+          gateway: 172.30.89.1
 
 x-python-service: &python-service
   restart: unless-stopped
@@ -21,7 +34,7 @@ services:
     image: mongo:7
     restart: unless-stopped
     environment:
-      MONGO_INITDB_ROOT_USERNAME: ${INUS_MONGO_USER:-inus}
+      MONGO_INITDB_ROOT_USERNAME: ${INUS_MONGO_USER:?set INUS_MONGO_USER in .env}
       MONGO_INITDB_ROOT_PASSWORD: ${INUS_MONGO_PASSWORD:?set INUS_MONGO_PASSWORD in .env}
     volumes:
       - mongo-data:/data/db
@@ -61,7 +74,7 @@ services:
       broker-init:
         condition: service_completed_successfully
     ports:
-      - "${INUS_MQTT_PORT:-1883}:1883"
+      - "127.0.0.1:${INUS_MQTT_PORT:-1883}:1883"  # plain MQTT on the host's loopback only, for ingest
       - "${INUS_MQTTS_PORT:-8883}:8883"
     volumes:
       - ./broker/mosquitto.conf:/mosquitto/config/mosquitto.conf:ro
@@ -74,16 +87,28 @@ services:
       start_period: 10s
       retries: 5
 
+  # Host networking: aiortc's ICE candidates are the host's own addresses, so the browsers' media (UDP) reaches
+  # ingest without a relay, and assets' UDP telemetry and video arrive on the host's ports; the broker is the
+  # loopback port above, and WHEP listens on the project network's gateway only.
   ingest:
     <<: *python-service
     build:
       context: .
       dockerfile: deploy/docker/ingest.Dockerfile
     command: ["python", "-m", "services.ingest"]
+    network_mode: host
     environment:
       <<: *bus
+      MQTT_URL: mqtt://127.0.0.1:${INUS_MQTT_PORT:-1883}
       INUS_MQTT_USERNAME: ingest
       INUS_MQTT_PASSWORD: ${INUS_BROKER_PASSWORD_INGEST:?set INUS_BROKER_PASSWORD_INGEST in .env}
+      INUS_INGEST_WHEP_HOST: 172.30.89.1
+      INUS_INGEST_WHEP_PORT: "8889"
+      INUS_INGEST_WHEP_PUBLIC_URL: http://172.30.89.1:8889
+      INUS_INGEST_WHEP_TOKEN: ${INUS_WHEP_TOKEN:?set INUS_WHEP_TOKEN in .env}
+      INUS_INGEST_ASSETS_FILE: /etc/inus/assets.yaml
+    volumes:
+      - ${INUS_INGEST_ASSETS:-./services/ingest/assets.example.yaml}:/etc/inus/assets.yaml:ro
 
   detection:
     <<: *python-service
@@ -147,9 +172,11 @@ services:
       <<: *bus
       INUS_MQTT_USERNAME: backend
       INUS_MQTT_PASSWORD: ${INUS_BROKER_PASSWORD_BACKEND:?set INUS_BROKER_PASSWORD_BACKEND in .env}
-      MONGO_URI: mongodb://${INUS_MONGO_USER:-inus}:${INUS_MONGO_PASSWORD:?set INUS_MONGO_PASSWORD in .env}@mongo:27017/?authSource=admin
+      MONGO_URI: mongodb://${INUS_MONGO_USER:?set INUS_MONGO_USER in .env}:${INUS_MONGO_PASSWORD:?set INUS_MONGO_PASSWORD in .env}@mongo:27017/?authSource=admin
       INUS_BACKEND_HOST: 0.0.0.0
       INUS_BACKEND_PORT: "8080"
+      INUS_BACKEND_ADMIN_PASSWORD: ${INUS_BACKEND_ADMIN_PASSWORD:?set INUS_BACKEND_ADMIN_PASSWORD in .env}
+      INUS_BACKEND_WHEP_UPSTREAM_TOKEN: ${INUS_WHEP_TOKEN:?set INUS_WHEP_TOKEN in .env}
       INUS_BACKEND_BASEMAP_DIRS: '["/data/basemaps"]'
     volumes:
       - ./basemaps:/data/basemaps:ro  # offline base layers: drop MBTiles, PMTiles and GeoTIFF files here
@@ -181,6 +208,7 @@ services:
       <<: *bus
       INUS_MQTT_USERNAME: sim
       INUS_MQTT_PASSWORD: ${INUS_BROKER_PASSWORD_SIM:?set INUS_BROKER_PASSWORD_SIM in .env}
+      INUS_SIM_WORLD_WHEP_BASE_URL: http://172.30.89.1:8889
 
   sim-mast1:
     <<: *python-service
@@ -195,6 +223,7 @@ services:
       <<: *bus
       INUS_MQTT_USERNAME: sim
       INUS_MQTT_PASSWORD: ${INUS_BROKER_PASSWORD_SIM:?set INUS_BROKER_PASSWORD_SIM in .env}
+      INUS_SIM_WORLD_WHEP_BASE_URL: http://172.30.89.1:8889
 
   sim-harbour:
     <<: *python-service

@@ -95,8 +95,6 @@ spec:
                 configMapKeyRef: {name: inus-platform, key: MONGO_REPLICA_SET}
             - name: MONGO_URI
               value: mongodb://$(INUS_MONGO_USER):$(INUS_MONGO_PASSWORD)@$(MONGO_HOSTS)/?replicaSet=$(MONGO_REPLICA_SET)&authSource=admin
-            - name: INUS_BACKEND_MODE
-              value: production
             - name: INUS_BACKEND_INSTANCE
               valueFrom:
                 fieldRef: {fieldPath: metadata.name}
@@ -108,7 +106,13 @@ spec:
               value: "true"
             - name: INUS_BACKEND_ADMIN_PASSWORD
               valueFrom:
-                secretKeyRef: {name: inus-backend, key: INUS_BACKEND_ADMIN_PASSWORD}
+                secretKeyRef: {name: inus-env, key: INUS_BACKEND_ADMIN_PASSWORD}
+            # The WHEP proxy (/whep/{asset}/{camera}) calls ingest with this token; ingest reads the same key.
+            - name: INUS_BACKEND_WHEP_UPSTREAM_TOKEN
+              valueFrom:
+                secretKeyRef: {name: inus-env, key: INUS_WHEP_TOKEN}
+            - name: INUS_BACKEND_BASEMAP_DIRS
+              value: '["/data/basemaps"]'
           # Ready: database and broker reachable (503 otherwise). Alive: the HTTP server answers at all, so a
           # database outage takes the pod out of the Service without restarting it.
           readinessProbe:
@@ -134,9 +138,27 @@ spec:
               drop: ["ALL"]
           volumeMounts:
             - {name: tmp, mountPath: /tmp}
+            - {name: basemaps, mountPath: /data/basemaps, readOnly: true}
       volumes:
         - name: tmp
           emptyDir: {}
+        # Offline base layers (MBTiles, PMTiles, GeoTIFF): copy them onto the claim once, like the models.
+        - name: basemaps
+          persistentVolumeClaim:
+            claimName: inus-basemaps
+            readOnly: true
+---
+apiVersion: v1
+kind: PersistentVolumeClaim
+metadata:
+  name: inus-basemaps
+  labels:
+    app.kubernetes.io/name: backend
+spec:
+  accessModes: ["ReadWriteMany"]
+  resources:
+    requests:
+      storage: 20Gi
 ---
 apiVersion: policy/v1
 kind: PodDisruptionBudget

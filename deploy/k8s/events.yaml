@@ -46,6 +46,8 @@ spec:
             - name: INUS_EVENTS_TAK_URL
               valueFrom:
                 configMapKeyRef: {name: inus-platform, key: TAK_URL}
+            - name: INUS_EVENTS_VIDEO_BASE_URL
+              value: ""
             - name: INUS_EVENTS_MIN_INTERVAL_S
               value: "1"
           readinessProbe:

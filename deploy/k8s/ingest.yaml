@@ -75,6 +75,12 @@ spec:
               value: 0.0.0.0
             - name: INUS_INGEST_WHEP_PORT
               value: "8889"
+            # Where the back end's WHEP proxy reaches this group (its Service), given in each camera's status.
+            - name: INUS_INGEST_WHEP_PUBLIC_URL
+              value: http://ingest-air:8889
+            - name: INUS_INGEST_WHEP_TOKEN
+              valueFrom:
+                secretKeyRef: {name: inus-env, key: INUS_WHEP_TOKEN}
           readinessProbe:
             exec:
               command: ["python", "-m", "services.stack.probe", "ingest"]
@@ -187,6 +193,12 @@ spec:
               value: 0.0.0.0
             - name: INUS_INGEST_WHEP_PORT
               value: "8889"
+            # Where the back end's WHEP proxy reaches this group (its Service), given in each camera's status.
+            - name: INUS_INGEST_WHEP_PUBLIC_URL
+              value: http://ingest-mast:8889
+            - name: INUS_INGEST_WHEP_TOKEN
+              valueFrom:
+                secretKeyRef: {name: inus-env, key: INUS_WHEP_TOKEN}
           readinessProbe:
             exec:
               command: ["python", "-m", "services.stack.probe", "ingest"]

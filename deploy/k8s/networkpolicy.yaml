@@ -1,6 +1,7 @@
 # Nothing in the namespace accepts connections unless a policy below admits them: the back end from anywhere
-# (the one exposed Service), the broker and the live-video servers from the namespace's pods, the database
-# from the back end and the replica-set job, and each cluster's members from each other. Egress stays open.
+# (the one exposed Service), the broker from the namespace's pods, ingest's WHEP signalling from the back end's
+# proxy and its WebRTC media (UDP) from the officers' network, the database from the back end and the replica-set
+# job, and each cluster's members from each other. Egress stays open.
 apiVersion: networking.k8s.io/v1
 kind: NetworkPolicy
 metadata:
@@ -71,7 +72,7 @@ spec:
 apiVersion: networking.k8s.io/v1
 kind: NetworkPolicy
 metadata:
-  name: ingest-whep-from-namespace
+  name: ingest-whep-from-backend
 spec:
   podSelector:
     matchLabels:
@@ -79,6 +80,27 @@ spec:
   policyTypes: ["Ingress"]
   ingress:
     - from:
-        - podSelector: {}
+        - podSelector:
+            matchLabels:
+              app.kubernetes.io/name: backend
       ports:
         - {port: whep, protocol: TCP}
+---
+# WebRTC media: the browsers send ICE checks and RTCP to the ingest pod's own address, on ports aiortc picks per
+# session; admit UDP from the officers' network (replace the example range with yours). The pod network must be
+# routed to that network (a VPC-native CNI, or BGP); docs/deployment.md, "Live video".
+apiVersion: networking.k8s.io/v1
+kind: NetworkPolicy
+metadata:
+  name: ingest-media-from-officers
+spec:
+  podSelector:
+    matchLabels:
+      app.kubernetes.io/name: ingest
+  policyTypes: ["Ingress"]
+  ingress:
+    - from:
+        - ipBlock:
+            cidr: 10.20.0.0/16
+      ports:
+        - {protocol: UDP}

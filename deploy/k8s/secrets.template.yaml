@@ -1,8 +1,6 @@
 # NOT applied by kustomization.yaml: a reference of every Secret and key the manifests read, with no values.
 # Create the real ones from .env (see docs/deployment.md, "Secrets"):
 #   kubectl -n inus create secret generic inus-env --from-env-file=.env
-#   kubectl -n inus create secret generic inus-backend \
-#     --from-literal=INUS_BACKEND_ADMIN_PASSWORD="$(python -c 'import secrets; print(secrets.token_urlsafe(24))')"
 #   kubectl -n inus create secret generic inus-mongo-keyfile --from-literal=keyfile="$(openssl rand -base64 756 | tr -d '\n')"
 #   kubectl -n inus create secret generic inus-emqx \
 #     --from-literal=EMQX_NODE__COOKIE="$(openssl rand -hex 32)" \
@@ -26,14 +24,8 @@ stringData:
   INUS_BROKER_PASSWORD_EVENTS: ""
   INUS_MONGO_USER: ""
   INUS_MONGO_PASSWORD: ""
----
-apiVersion: v1
-kind: Secret
-metadata:
-  name: inus-backend
-type: Opaque
-stringData:
   INUS_BACKEND_ADMIN_PASSWORD: ""
+  INUS_WHEP_TOKEN: ""
 ---
 apiVersion: v1
 kind: Secret

@@ -14,12 +14,12 @@ DESCRIPTION = Path(__file__).with_name("platform.yaml")
 Target = Literal["stack", "compose", "k8s"]
 TARGETS: tuple[Target, ...] = ("stack", "compose", "k8s")
 CONTAINERS: tuple[Target, ...] = ("compose", "k8s")
-SECRET_REF = re.compile(r"\{secret:([a-z0-9-]+)\}")
+SECRET_REF = re.compile(r"\{secret\.([a-z0-9_-]+)\}")
 
 
 def secret_ref(name: str) -> str:
     """How a secret's value is written inside a setting's value."""
-    return f"{{secret:{name}}}"
+    return f"{{secret.{name}}}"
 
 
 class _Strict(BaseModel):
@@ -68,7 +68,7 @@ class Setting(_Strict):
         return self
 
     def values(self, secrets: dict[str, Secret]) -> dict[Target, str]:
-        """The value per deployment that sets it (secrets written as ``{secret:NAME}``)."""
+        """The value per deployment that sets it (secrets written as ``{secret.NAME}``)."""
         if self.secret is not None:
             targets = self.in_ or (*CONTAINERS, *(("stack",) if secrets[self.secret].stack == "generated" else ()))
             return {t: secret_ref(self.secret) for t in TARGETS if t in targets}
@@ -148,7 +148,7 @@ class Platform(_Strict):
         return [name for name, secret in self.secrets.items() if secret.stack == "generated"]
 
     def env(self, name: str, target: Target) -> dict[str, str]:
-        """The environment ``target`` must give service ``name`` (values with ``{secret:...}`` references)."""
+        """The environment ``target`` must give service ``name`` (values with ``{secret.NAME}`` references)."""
         service = self.services[name]
         if target not in service.in_:
             return {}

@@ -8,7 +8,7 @@
 #                       inus-env in Kubernetes; in the stack only when the secret says `stack: generated` (one
 #                       random value per run, given to every setting that names it)
 #   value: TEXT         a literal, the same in Compose and Kubernetes
-#   stack/compose/k8s:  a literal for that deployment only ({secret:NAME} in it: a secret's value; {group}: the
+#   stack/compose/k8s:  a literal for that deployment only ({secret.NAME} in it: a secret's value; {group}: the
 #                       ingest asset group of the Kubernetes workload; {field:PATH}: the pod's own field)
 # A setting missing from a deployment where its service runs says why.
 # Every Python service also gets, in Compose and Kubernetes: MQTT_URL (the broker below), INUS_MODE=production,
@@ -69,8 +69,8 @@ services:
     settings:
       MONGO_URI:
         why: "the stack gives every child the URI of the database it starts"
-        compose: "mongodb://{secret:mongo-user}:{secret:mongo-password}@mongo:27017/?authSource=admin"
-        k8s: "mongodb://{secret:mongo-user}:{secret:mongo-password}@mongo-0.mongo:27017,mongo-1.mongo:27017,mongo-2.mongo:27017/?replicaSet=rs0&authSource=admin"
+        compose: "mongodb://{secret.mongo-user}:{secret.mongo-password}@mongo:27017/?authSource=admin"
+        k8s: "mongodb://{secret.mongo-user}:{secret.mongo-password}@mongo-0.mongo:27017,mongo-1.mongo:27017,mongo-2.mongo:27017/?replicaSet=rs0&authSource=admin"
       INUS_MONGO_USER: {secret: mongo-user, in: [k8s], why: "part of MONGO_URI ($(VAR) expansion); Compose interpolates it"}
       INUS_MONGO_PASSWORD: {secret: mongo-password, in: [k8s], why: "part of MONGO_URI ($(VAR) expansion)"}
       MONGO_HOSTS: {k8s: "mongo-0.mongo:27017,mongo-1.mongo:27017,mongo-2.mongo:27017", why: "part of MONGO_URI, from ConfigMap inus-platform"}
@@ -166,4 +166,8 @@ services:
     settings:
       INUS_SIM_WORLD_WHEP_BASE_URL: {stack: "http://127.0.0.1:8889", compose: "http://172.30.89.1:8889"}
   sim-mast1: *sim
-  sim-harbour: *sim
+  sim-harbour:
+    account: sim
+    module: services.sim
+    in: [stack, compose]
+    optional: {compose: "profile sim"}

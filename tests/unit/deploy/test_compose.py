@@ -162,7 +162,9 @@ def test_each_service_logs_in_as_an_account_of_the_broker() -> None:
         user = env["INUS_MQTT_USERNAME"]
         assert user in accounts, f"{name} logs in as {user}, which .env.example does not create"
         assert f"INUS_BROKER_PASSWORD_{user.upper()}" in env["INUS_MQTT_PASSWORD"]
-        assert env["MQTT_URL"] == "mqtt://mosquitto:1883"
+        host_network = _services()[name].get("network_mode") == "host"
+        broker = "mqtt://127.0.0.1:${INUS_MQTT_PORT:-1883}" if host_network else "mqtt://mosquitto:1883"
+        assert env["MQTT_URL"] == broker, f"{name}: the broker's name, or its loopback port from the host network"
 
 
 def test_host_ports_do_not_clash() -> None:
@@ -171,8 +173,8 @@ def test_host_ports_do_not_clash() -> None:
     for name, service in _services().items():
         for entry in service.get("ports", []):
             spec = _interpolate(str(entry), env)
-            host = spec.rsplit(":", 1)[0]
-            assert host.split(":")[-1].isdigit(), f"{name}: unresolved port {entry!r}"
+            host = spec.rsplit(":", 1)[0].split(":")[-1]
+            assert host.isdigit(), f"{name}: unresolved port {entry!r}"
             assert host not in published, f"{name} and {published.get(host)} both publish {host}"
             published[host] = name
     assert {"1883", "8883", "8080"} <= set(published)

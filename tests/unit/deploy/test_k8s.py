@@ -253,7 +253,7 @@ def test_network_policies_select_pods_and_name_their_ports() -> None:
         for rule in policy["spec"].get("ingress", []):
             if "from" not in rule:
                 open_to_all += [p["metadata"]["labels"]["app.kubernetes.io/name"] for p in matched]
-            for port in rule.get("ports", []):
+            for port in [p for p in rule.get("ports", []) if "port" in p]:  # without one: every port
                 names = {c.get("name") for p in matched for k in containers(p) for c in k.get("ports", [])}
                 assert port["port"] in names, f"{policy['metadata']['name']}: port {port['port']}"
     assert set(open_to_all) == {"backend"}, "only the back end may be reached from outside the namespace"
