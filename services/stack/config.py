@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import os
 import sys
 from pathlib import Path
 from typing import Any, Literal
@@ -54,13 +55,17 @@ REPO_DIR = "{repo}"
 """Replaced in the platform description's stack values by the repository root (the stack's working folder)."""
 TAK_URL = "{tak_url}"
 """Replaced in the Cursor-on-Target bridge's stack values by the configured TAK endpoint."""
+WHEP_PORT = "{ingest_whep_port}"
+"""Replaced by ingest's WHEP port: ``INUS_INGEST_WHEP_PORT`` as the environment sets it, else the described one."""
 _REPO_ROOT = Path(__file__).resolve().parents[2]
 
 
 def described_env(name: str) -> dict[str, str]:
     """What the platform description (services/stack/platform.yaml) gives child ``name`` in the local stack."""
-    env = load_platform().env(name, "stack")
-    return {key: value.replace(REPO_DIR, str(_REPO_ROOT)) for key, value in env.items()}
+    platform = load_platform()
+    port = os.environ.get("INUS_INGEST_WHEP_PORT") or str(platform.services["ingest"].ports["whep"].port)
+    env = platform.env(name, "stack")
+    return {key: value.replace(REPO_DIR, str(_REPO_ROOT)).replace(WHEP_PORT, port) for key, value in env.items()}
 
 
 def default_children() -> list[ChildConfig]:

@@ -9,7 +9,9 @@
 #                       random value per run, given to every setting that names it)
 #   value: TEXT         a literal, the same in Compose and Kubernetes
 #   stack/compose/k8s:  a literal for that deployment only ({secret.NAME} in it: a secret's value; {group}: the
-#                       ingest asset group of the Kubernetes workload; {field:PATH}: the pod's own field)
+#                       ingest asset group of the Kubernetes workload; {field:PATH}: the pod's own field; in the
+#                       stack {run_dir}, {repo} and {ingest_whep_port}: its run folder, the repository, ingest's
+#                       WHEP port as INUS_INGEST_WHEP_PORT sets it)
 # A setting missing from a deployment where its service runs says why.
 # Every Python service also gets, in Compose and Kubernetes: MQTT_URL (the broker below), INUS_MODE=production,
 # INUS_MQTT_USERNAME (its account) and INUS_MQTT_PASSWORD (secret broker-<account>); the stack gives every child
@@ -164,7 +166,7 @@ services:
     in: [stack, compose]
     optional: {compose: "profile sim"}
     settings:
-      INUS_SIM_WORLD_WHEP_BASE_URL: {stack: "http://127.0.0.1:8889", compose: "http://172.30.89.1:8889"}
+      INUS_SIM_WORLD_WHEP_BASE_URL: {stack: "http://127.0.0.1:{ingest_whep_port}", compose: "http://172.30.89.1:8889"}
   sim-mast1: *sim
   sim-harbour:
     account: sim

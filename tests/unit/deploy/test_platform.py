@@ -8,6 +8,7 @@ tests prove that it sees a real one in each deployment.
 from __future__ import annotations
 
 import copy
+import os
 import re
 from pathlib import Path
 from typing import Any
@@ -23,7 +24,7 @@ from services.events.config import EventsSettings
 from services.ingest.config import IngestSettings
 from services.localization.config import LocalizationSettings
 from services.sim.world.asset import WorldAssetSettings
-from services.stack.config import REPO_DIR, ChildConfig, StackSettings, events_child
+from services.stack.config import REPO_DIR, WHEP_PORT, ChildConfig, StackSettings, events_child
 from services.stack.platform import SECRET_REF, Platform, load_platform, secret_ref
 from services.tracking.config import TrackingSettings
 from services.usv_fusion.config import FusionSettings
@@ -265,7 +266,9 @@ def stack_differences(platform: Platform, children: list[ChildConfig]) -> list[s
     for name in sorted(set(started) ^ described):
         problems.append(f"stack child {name}: {'not described' if name in started else 'not started'}")
     for name in sorted(set(started) & described):
-        wanted = {k: v.replace(REPO_DIR, str(ROOT)) for k, v in platform.env(name, "stack").items()}
+        port = os.environ.get("INUS_INGEST_WHEP_PORT") or str(platform.services["ingest"].ports["whep"].port)
+        env = platform.env(name, "stack")
+        wanted = {k: v.replace(REPO_DIR, str(ROOT)).replace(WHEP_PORT, port) for k, v in env.items()}
         problems += _env_differences(f"stack {name}", wanted, started[name].env)
     for (service, port), (settings, field) in DEFAULT_PORTS.items():
         default = settings.model_fields[field].default
