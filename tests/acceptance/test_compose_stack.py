@@ -272,6 +272,14 @@ def test_interpolation_follows_compose() -> None:
     assert order.index("mongo") < order.index("backend")
 
 
+def test_each_image_is_built_from_what_its_dockerignore_allows() -> None:
+    with tarfile.open(fileobj=_context("deploy/docker/backend.Dockerfile")) as tar:
+        names = tar.getnames()
+    wanted = {"deploy", "pyproject.toml", "README.md", "shared", "services", "broker"}
+    assert {name.split("/")[0] for name in names} == wanted
+    assert "services/backend/app.py" in names and not any("__pycache__" in name for name in names)
+
+
 def test_the_workstation_answers_health_and_the_admin_logs_in(compose_stack: ComposeStack) -> None:
     status, health = _request(compose_stack.url + "/health")
     assert status == 200, health
