@@ -138,7 +138,7 @@ def compose_differences(platform: Platform, compose: dict[str, Any], env: dict[s
         problems.append(f"compose lacks service {name}")
     for name in sorted(described & set(services)):
         service, spec = platform.services[name], services[name]
-        where = f"{name}"
+        where = name
         raw = {key: str(value) for key, value in (spec.get("environment") or {}).items()}
         actual = {key: _interpolate(value, env, secrets, problems, f"{where} {key}") for key, value in raw.items()}
         problems += _env_differences(f"compose {where}", platform.env(name, "compose"), actual)
@@ -274,6 +274,10 @@ def stack_differences(platform: Platform, children: list[ChildConfig]) -> list[s
         default = settings.model_fields[field].default
         if platform.services[service].ports[port].port != default:
             problems.append(f"stack {service}: listens on {default}, not on the described {port} port")
+    for server, port, field in (("broker", "mqtt", "mqtt_port"), ("mongo", "mongodb", "mongo_port")):
+        default = StackSettings.model_fields[field].default
+        if platform.servers[server].ports[port].port != default:
+            problems.append(f"stack {server}: starts on {default}, not on the described {port} port")
     return problems
 
 
@@ -521,6 +525,10 @@ MUTATIONS = {
     "description with another port": (
         _description(lambda d: d["services"]["backend"]["ports"]["http"].__setitem__("port", 8081)),
         "stack backend: listens on 8080",
+    ),
+    "description with another broker port": (
+        _description(lambda d: d["servers"]["broker"]["ports"]["mqtt"].__setitem__("port", 1884)),
+        "stack broker: starts on 1883",
     ),
 }
 
