@@ -10,6 +10,7 @@ from __future__ import annotations
 import copy
 import os
 import re
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -25,7 +26,9 @@ from services.ingest.config import IngestSettings
 from services.localization.config import LocalizationSettings
 from services.sim.world.asset import WorldAssetSettings
 from services.stack.config import REPO_DIR, WHEP_PORT, ChildConfig, StackSettings, events_child
+from services.stack.logs import PrefixedPrinter
 from services.stack.platform import SECRET_REF, Platform, load_platform, secret_ref
+from services.stack.stack import Endpoints, Stack
 from services.tracking.config import TrackingSettings
 from services.usv_fusion.config import FusionSettings
 from shared.bus.config import BusSettings
@@ -162,7 +165,7 @@ def compose_differences(platform: Platform, compose: dict[str, Any], env: dict[s
     return problems
 
 
-def _port_differences(where: str, wanted: set[tuple[int, str]], spec: dict[str, Any], env: dict[str, str]) -> list[str]:
+def _port_differences(where: str, wanted: set[tuple[int, Any]], spec: dict[str, Any], env: dict[str, str]) -> list[str]:
     published = {_published(str(entry), env) for entry in spec.get("ports", [])}
     return [f"{where}: publishes {sorted(published)}, the description {sorted(wanted)}"] if published != wanted else []
 
@@ -244,10 +247,10 @@ def k8s_differences(platform: Platform, docs: list[dict[str, Any]]) -> list[str]
     }
     if exposed != wanted_exposed:
         problems.append(f"k8s exposes Services {sorted(exposed)}, the description {sorted(wanted_exposed)}")
-    services = {d["metadata"]["name"]: d for d in docs if d["kind"] == "Service"}
+    k8s_services = {d["metadata"]["name"]: d for d in docs if d["kind"] == "Service"}
     for server_name, server in platform.servers.items():
-        service = services.get(server.names["k8s"])
-        ports = {p["port"] for p in service["spec"]["ports"]} if service else set()
+        found = k8s_services.get(server.names["k8s"])
+        ports = {p["port"] for p in found["spec"]["ports"]} if found else set()
         if not {p.port for p in server.ports.values()} <= ports:
             problems.append(f"k8s Service {server.names['k8s']} ({server_name}) serves {sorted(ports)}")
     template = next((d for d in docs if d["kind"] == "Secret" and d["metadata"]["name"] == ENV_SECRET), {})
@@ -293,31 +296,36 @@ def account_differences(platform: Platform, env: dict[str, str]) -> list[str]:
     return problems
 
 
-def differences(
-    platform: Platform,
-    compose: dict[str, Any],
-    env: dict[str, str],
-    docs: list[dict[str, Any]],
-    children: list[ChildConfig],
-) -> list[str]:
+@dataclass
+class Deployments:
+    """The description and the three deployments as loaded (the mutation tests change a copy)."""
+
+    platform: Platform
+    compose: dict[str, Any]
+    env: dict[str, str]
+    k8s: list[dict[str, Any]]
+    stack: list[ChildConfig]
+
+
+def differences(d: Deployments) -> list[str]:
     """Every difference between the three deployments and the description."""
     return [
-        *compose_differences(platform, compose, env),
-        *k8s_differences(platform, docs),
-        *stack_differences(platform, children),
-        *account_differences(platform, env),
+        *compose_differences(d.platform, d.compose, d.env),
+        *k8s_differences(d.platform, d.k8s),
+        *stack_differences(d.platform, d.stack),
+        *account_differences(d.platform, d.env),
     ]
 
 
-def current() -> tuple[Platform, dict[str, Any], dict[str, str], list[dict[str, Any]], list[ChildConfig]]:
-    return load_platform(), compose_file(), env_example(), k8s_documents(), stack_children()
+def current() -> Deployments:
+    return Deployments(load_platform(), compose_file(), env_example(), k8s_documents(), stack_children())
 
 
 # --- the checks -----------------------------------------------------------------------------------------------
 
 
 def test_the_stack_compose_and_kubernetes_match_the_description() -> None:
-    assert differences(*current()) == []
+    assert differences(current()) == []
 
 
 def test_every_described_setting_is_read_by_its_service() -> None:
@@ -370,17 +378,15 @@ def test_host_networked_ingest_reaches_the_broker_and_the_back_end_reaches_it() 
 
 
 def test_the_stack_fills_in_one_generated_secret_per_run(tmp_path: Path) -> None:
-    from services.stack.logs import PrefixedPrinter
-    from services.stack.stack import Endpoints, Stack
-
     settings = StackSettings(mqtt_url=None, mongo_uri=None, tak_url=None)
     stack = Stack(settings, PrefixedPrinter(color=False))
     endpoints = Endpoints("mqtt://127.0.0.1:1", "mongodb://127.0.0.1:2")
     wanted = [c for c in settings.children if c.name in ("backend", "ingest")]
     specs = {c.name: stack._child_spec(c, endpoints, tmp_path) for c in wanted}
-    token = specs["ingest"].env["INUS_INGEST_WHEP_TOKEN"]
-    assert token == specs["backend"].env["INUS_BACKEND_WHEP_UPSTREAM_TOKEN"] and len(token) >= 32
-    assert "{" not in specs["backend"].env["INUS_BACKEND_BASEMAP_DIRS"]
+    env = {name: spec.env for name, spec in specs.items() if spec is not None}
+    token = env["ingest"]["INUS_INGEST_WHEP_TOKEN"]
+    assert token == env["backend"]["INUS_BACKEND_WHEP_UPSTREAM_TOKEN"] and len(token) >= 32
+    assert "{" not in env["backend"]["INUS_BACKEND_BASEMAP_DIRS"]
     other = Stack(settings, PrefixedPrinter(color=False))
     assert other.secrets["whep-token"] != token, "a new value each run"
 
@@ -400,15 +406,15 @@ def test_the_description_refuses_an_unexplained_gap_and_an_unknown_secret() -> N
 
 
 def _compose(edit: Any) -> Any:
-    def mutate(state: list[Any]) -> None:
-        edit(state[1]["services"])
+    def mutate(state: Deployments) -> None:
+        edit(state.compose["services"])
 
     return mutate
 
 
 def _k8s(kind: str, name: str, edit: Any) -> Any:
-    def mutate(state: list[Any]) -> None:
-        edit(next(d for d in state[3] if d["kind"] == kind and d["metadata"]["name"] == name))
+    def mutate(state: Deployments) -> None:
+        edit(next(d for d in state.k8s if d["kind"] == kind and d["metadata"]["name"] == name))
 
     return mutate
 
@@ -431,18 +437,19 @@ def _secret_key(name: str, key: str) -> Any:
 
 
 def _description(edit: Any) -> Any:
-    def mutate(state: list[Any]) -> None:
+    def mutate(state: Deployments) -> None:
         data = description()
         edit(data)
-        state[0] = Platform.model_validate(data)
+        state.platform = Platform.model_validate(data)
 
     return mutate
 
 
 def _stack_env(name: str, key: str, value: str) -> Any:
-    def mutate(state: list[Any]) -> None:
-        child = next(c for c in state[4] if c.name == name)
-        state[4] = [c if c is not child else child.model_copy(update={"env": {**c.env, key: value}}) for c in state[4]]
+    def mutate(state: Deployments) -> None:
+        state.stack = [
+            c.model_copy(update={"env": {**c.env, key: value}}) if c.name == name else c for c in state.stack
+        ]
 
     return mutate
 
@@ -536,7 +543,7 @@ MUTATIONS = {
 @pytest.mark.parametrize("mutation", sorted(MUTATIONS))
 def test_a_difference_in_any_deployment_is_reported(mutation: str) -> None:
     mutate, expected = MUTATIONS[mutation]
-    state = [copy.deepcopy(part) if not isinstance(part, Platform) else part for part in current()]
+    state = copy.deepcopy(current())
     mutate(state)
-    found = differences(*state)
+    found = differences(state)
     assert any(expected in problem for problem in found), found
