@@ -3,13 +3,15 @@
 from __future__ import annotations
 
 import shutil
-from collections.abc import Iterator
+import threading
+from collections.abc import Callable, Iterator
 from pathlib import Path
 from typing import Any
 
 import pytest
 
 from shared.contracts import topics
+from shared.contracts.base import Message
 from tests.e2e import messages as m
 from tests.e2e.harness import CHROMIUM, CHROMIUM_ARGS, WEBUI_DIST, Platform, artifacts_dir, start_platform
 from tests.e2e.observe import RENDER_OBSERVER
@@ -17,6 +19,31 @@ from tests.fixtures.mosquitto import DevBroker
 
 ASSET, CAMERA = "uav1", "eo"
 OFFLINE_ASSET = "cam2"
+
+
+class TelemetryBeat:
+    """Publishes an asset's telemetry every ``period_s``, as a live asset does (the workstation marks an asset whose
+    telemetry is older than 10 s as stale)."""
+
+    def __init__(self, publish: Callable[[Message], object], asset: str, period_s: float = 2.0) -> None:
+        self._publish = publish
+        self.asset = asset
+        self.period_s = period_s
+        self._stop = threading.Event()
+        self._thread = threading.Thread(target=self._run, name=f"telemetry-{asset}", daemon=True)
+
+    def start(self) -> TelemetryBeat:
+        self._thread.start()
+        return self
+
+    def stop(self) -> None:
+        self._stop.set()
+        self._thread.join(2)
+
+    def _run(self) -> None:
+        while not self._stop.is_set():
+            self._publish(m.telemetry(self.asset))
+            self._stop.wait(self.period_s)
 
 
 @pytest.fixture(scope="session")
@@ -36,9 +63,10 @@ def platform(mqtt_dev_broker: DevBroker, mongo_uri: str) -> Iterator[Platform]:
     try:
         assert p.whep is not None
         p.publish(m.status(ASSET, CAMERA, p.whep.url_for(ASSET, CAMERA)), retain=True)
-        p.publish(m.telemetry(ASSET))
+        beat = TelemetryBeat(p.publish, ASSET).start()
         yield p
     finally:
+        beat.stop()
         for asset in (ASSET, OFFLINE_ASSET):
             p.publisher.publish(topics.asset_status(asset), b"", retain=True)  # leave no retained status behind
         p.stop()

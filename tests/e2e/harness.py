@@ -186,7 +186,10 @@ def start_platform(
         command_timeout_s=5.0,
         **(FAST if tuning is None else tuning),
     )
-    backend = Backend(settings, BusSettings(url=f"mqtt://{broker_host}:{broker_port}")).start()
+    # a one-off back end ends its session when it stops: an offline member of the "backend" share group would keep
+    # its share of the next module's messages for the session expiry (docs/reliability.md)
+    bus = BusSettings(url=f"mqtt://{broker_host}:{broker_port}", session_expiry_s=0)
+    backend = Backend(settings, bus).start()
     if not backend.bus.wait_connected(10):
         backend.stop()
         raise RuntimeError(f"back end did not reach the broker: {backend.bus.last_error}")

@@ -104,7 +104,8 @@ def proxy(mqtt_dev_broker: DevBroker, mongo_uri: str) -> Iterator[Proxy]:
         whep_upstream_token=UPSTREAM_TOKEN,
         whep_upstream_timeout_s=1.0,
     )
-    backend = Backend(settings, BusSettings(url=mqtt_dev_broker.url)).start()
+    # session_expiry_s=0: this one-off back end leaves no offline member in the share group behind it
+    backend = Backend(settings, BusSettings(url=mqtt_dev_broker.url, session_expiry_s=0)).start()
     http = HttpServer(backend.app, settings).start()
     publisher = Probe("proxy-publisher")
     publisher.connect(mqtt_dev_broker.host, mqtt_dev_broker.port)

@@ -82,7 +82,8 @@ def env(mqtt_dev_broker: DevBroker, mongo_uri: str, tmp_path_factory: pytest.Tem
         token_cache_s=0,
         basemap_dirs=[folder],
     )
-    backend = Backend(settings, BusSettings(url=mqtt_dev_broker.url)).start()
+    # session_expiry_s=0: this one-off back end leaves no offline member in the share group behind it
+    backend = Backend(settings, BusSettings(url=mqtt_dev_broker.url, session_expiry_s=0)).start()
     assert backend.bus.wait_connected(10), backend.bus.last_error
     client = backend.app.test_client()
     admin = client.post("/api/v1/auth/login", json={"username": "admin", "password": ADMIN_PASSWORD}).json["token"]
