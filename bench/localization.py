@@ -394,7 +394,7 @@ def _sim(
     settings = LocalizationSettings(calibrations_dir=workdir, ground=ground, errors=errors)
     if jitter is not None:
         settings = settings.model_copy(update={"jitter": jitter})
-    service = LocalizationService(settings, lambda _topic, _message: None)
+    service = LocalizationService(settings, lambda _topic, _message: None, wall=SIM_EPOCH.timestamp)
     return _Sim(world, rig, TelemetryStream(rig, noise, seed), service, np.random.default_rng([seed, 9]), box_sigma_px)
 
 
@@ -464,6 +464,7 @@ def measure_sim_anchor_error(n_frames: int = 60, step: int = 23) -> dict[str, fl
                 service = LocalizationService(
                     sim.service.settings.model_copy(update={"anchors": {**sim.service.settings.anchors, **anchors}}),
                     lambda _t, _m: None,
+                    wall=SIM_EPOCH.timestamp,
                 )
                 errors = []
                 for ref, items in found:

@@ -24,7 +24,7 @@ from datetime import timedelta
 
 import numpy as np
 
-from evaluation.usv_fusion.simdata import simulate
+from evaluation.usv_fusion.simdata import EPOCH, simulate
 from services.usv_fusion.config import FusionSettings
 from services.usv_fusion.service import FusionService
 from shared.bus.delivery import decode
@@ -61,7 +61,7 @@ def _retimed(payload: bytes, topic: str, shift_s: float) -> bytes:
 
 def run(scenes: int, rounds: int, obstacles: tuple[int, int]) -> dict[str, object]:
     """Replay ``scenes`` pairs ``rounds`` times through the service; pairs per second and latency."""
-    service = FusionService(FusionSettings(threads=1))
+    service = FusionService(FusionSettings(threads=1), wall=EPOCH.timestamp)  # replayed from the sim's epoch on
     messages = _messages(scenes, obstacles)
     replay = [
         [(topic, _retimed(payload, topic, r * 1000.0 + k)) for topic, payload in pair]

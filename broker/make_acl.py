@@ -64,9 +64,10 @@ def _commands(asset: str) -> list[str]:
 
 
 def _own(username: str) -> list[Rule]:
-    """What every service and back end may write about itself: availability (and last will), dead letters."""
+    """What every service and back end may write about itself: availability (and last will), status, dead letters."""
     return [
         Rule(Access.WRITE, level_filter(topics.service_availability, username, WILD)),
+        Rule(Access.WRITE, level_filter(topics.service_status, username, WILD)),
         Rule(Access.WRITE, level_filter(topics.dead_letter, username)),
     ]
 

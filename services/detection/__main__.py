@@ -9,6 +9,7 @@ import threading
 from services.detection.config import DetectionSettings
 from services.detection.service import SERVICE, DetectionService, subscribe
 from shared.bus import Bus, BusSettings
+from shared.bus.status import StatusReporter
 from shared.runtime import run_service
 
 logger = logging.getLogger("services.detection")
@@ -20,7 +21,8 @@ def serve(settings: DetectionSettings, bus_settings: BusSettings, stop: threadin
         service = DetectionService(settings, bus.publish)
         subscribe(service, bus)
         logger.info("detection %s working in share group %s", settings.instance, settings.share_group)
-        service.run(stop)
+        with StatusReporter(bus, service.staleness):
+            service.run(stop)
         logger.info("detection %s stopping: %s", settings.instance, service.stats())
     return 0
 

@@ -59,7 +59,9 @@ class DetectionSettings(BaseSettings):
         default_factory=dict, title="Per-camera settings keyed asset/camera (others use the default)"
     )
     default: CameraDetection = Field(default_factory=CameraDetection, title="Settings of cameras not listed")
-    max_age_s: float = Field(default=1.0, gt=0, title="Skip frames captured longer ago than this (s)")
+    max_age_s: float = Field(
+        default=1.0, gt=0, le=3600, title="Staleness budget: skip frames captured longer ago than this (s)"
+    )
     batch_size: int = Field(default=4, ge=1, le=64, title="Most waiting frames run as one batch")
     queue_size: int = Field(default=8, ge=1, le=1000, title="Frames waiting at most (the oldest are dropped)")
     models_dir: Path | None = Field(default=None, title="Folder of the platform's models (default: models/)")

@@ -32,6 +32,7 @@ from shared.contracts.common import BBox, ObjectClass
 from shared.contracts.deadletter import DeadLetter
 from shared.contracts.detections import Detection, Detections
 from shared.contracts.frames import FrameHeader
+from shared.staleness import Staleness
 
 logger = logging.getLogger(__name__)
 
@@ -92,6 +93,7 @@ class DetectionService:
         self._detectors: dict[str, Detector] = {}
         self._broken: dict[str, str] = {}
         self._labels = ClassMap()
+        self.staleness = Staleness(settings.max_age_s, clock)
         self.counters = {
             "received": 0,
             "dropped": 0,
@@ -145,11 +147,10 @@ class DetectionService:
 
     def process(self, batch: Sequence[PendingFrame]) -> list[Detections]:
         """Detect in a batch of frames and publish the results; returns the messages published."""
-        now = self._clock()
         groups: dict[str, list[tuple[PendingFrame, np.ndarray]]] = {}
         for item in batch:
             frame = item.header.frame
-            if now - frame.capture_time.timestamp() > self.settings.max_age_s:
+            if not self.staleness.admit(frame.capture_time):
                 self.counters["stale"] += 1
                 continue
             image = cv2.imdecode(np.frombuffer(item.data, np.uint8), cv2.IMREAD_ANYCOLOR)

@@ -10,6 +10,7 @@ from services.events.config import EventsSettings
 from services.events.sender import CotSender
 from services.events.service import SERVICE, CotBridge, subscribe
 from shared.bus import Bus, BusSettings
+from shared.bus.status import StatusReporter
 from shared.runtime import run_service
 
 logger = logging.getLogger("services.events")
@@ -20,7 +21,10 @@ def serve(settings: EventsSettings, bus_settings: BusSettings, stop: threading.E
     sender = CotSender(settings.tak_url, multicast_ttl=settings.multicast_ttl, retry_s=settings.tcp_retry_s)
     bridge = CotBridge(settings, sender).start()
     # A clean session: what was published while the bridge was away is past, and TAK wants the present.
-    with Bus(bus_settings, service=SERVICE, instance=settings.instance, persistent=False) as bus:
+    with (
+        Bus(bus_settings, service=SERVICE, instance=settings.instance, persistent=False) as bus,
+        StatusReporter(bus, bridge.staleness),
+    ):
         subscribe(bridge, bus)
         logger.info(
             "events %s sending %s as CoT to %s",

@@ -9,6 +9,7 @@ from pydantic import Field, field_validator
 from pydantic_settings import BaseSettings, NoDecode, SettingsConfigDict
 
 from shared.settings.endpoints import check_tak_url
+from shared.staleness import budget_field
 
 Affiliation = Literal["p", "u", "a", "f", "n", "s", "h", "j", "k", "o"]
 """CoT affiliation letters: pending, unknown, assumed friend, friend, neutral, suspect, hostile, joker, faker, none."""
@@ -29,6 +30,7 @@ class EventsSettings(BaseSettings):
     model_config = SettingsConfigDict(env_prefix="INUS_EVENTS_", extra="forbid", populate_by_name=True)
 
     instance: str = Field(default="0", pattern=r"^[A-Za-z0-9_-]{1,64}$", title="Instance name (presence topic)")
+    staleness_budget_s: float = budget_field(10.0, "objects (events, tracks, obstacles) instead of sending them to TAK")
     tak_url: str = Field(
         default="udp://239.2.3.1:6969", title="TAK endpoint: udp://host:port (unicast or multicast) or tcp://host:port"
     )

@@ -21,17 +21,28 @@ from services.events.video import VideoLinks
 from shared.bus import Bus, Delivery
 from shared.contracts.assets import AssetStatus
 from shared.contracts.base import utc_now
-from shared.contracts.events import ObjectEvent
+from shared.contracts.events import EventPhase, ObjectEvent
 from shared.contracts.localization import LocalizedObject
 from shared.contracts.telemetry import Telemetry
 from shared.contracts.topics import Filters
 from shared.contracts.usv import ObstacleReport
+from shared.staleness import Staleness
 
 logger = logging.getLogger(__name__)
 
 SERVICE = "events"
 FLUSH_MIN_S = 0.05
 FLUSH_MAX_S = 0.5
+
+
+def capture_time(message: object) -> datetime | None:
+    """When what an object message tells was seen; None for what is not an object sighting (asset state, and an
+    event's end, which clears the object from TAK however late it comes)."""
+    if isinstance(message, ObjectEvent):
+        return None if message.phase is EventPhase.END else message.last_seen
+    if isinstance(message, LocalizedObject | ObstacleReport):
+        return message.capture_time
+    return None
 
 
 class CotBridge:
@@ -44,6 +55,7 @@ class CotBridge:
         *,
         clock: Callable[[], float] = time.monotonic,
         now: Callable[[], datetime] = utc_now,
+        wall: Callable[[], float] = time.time,
     ) -> None:
         self.settings = settings
         self.sender = sender
@@ -51,6 +63,7 @@ class CotBridge:
         self.assets = AssetBook(settings, now)
         self.obstacle_ids = ObstacleIds(settings.obstacle_gate_m, forget_s=settings.obstacle_stale_s)
         self.throttle = Throttle(settings.min_interval_s, clock)
+        self.staleness = Staleness(settings.staleness_budget_s, wall)
         self.sent = 0
         self.failed = 0
         self._count_lock = threading.Lock()
@@ -75,7 +88,11 @@ class CotBridge:
         return []
 
     def handle(self, delivery: Delivery) -> None:
-        """One message from the bus: each CoT item goes out now, or is held until its uid's interval passed."""
+        """One message from the bus: each CoT item goes out now, or is held until its uid's interval passed; an
+        object seen longer ago than the staleness budget is dropped (counted), not sent to TAK already stale."""
+        seen = capture_time(delivery.message)
+        if seen is not None and not self.staleness.admit(seen):
+            return
         for item in self.outgoing(delivery.message):
             xml = self.throttle.offer(item.cot.uid, to_xml(item.cot), force=item.force)
             if xml is not None:

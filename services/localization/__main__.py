@@ -10,6 +10,7 @@ from services.localization.config import LocalizationSettings
 from services.localization.service import SERVICE, LocalizationService, subscribe
 from services.localization.surfaces import NoGround
 from shared.bus import Bus, BusSettings
+from shared.bus.status import StatusReporter
 from shared.runtime import run_service
 
 logger = logging.getLogger("services.localization")
@@ -26,7 +27,7 @@ def serve(settings: LocalizationSettings, bus_settings: BusSettings, stop: threa
         return 1
     if settings.ground is None and not any(c.ground for c in settings.cameras.values()):
         logger.warning("no ground surface configured: every frame will be refused (set INUS_LOCALIZATION_GROUND)")
-    with bus:
+    with bus, StatusReporter(bus, service.staleness):
         subscribe(service, bus)
         logger.info("localization %s working in share group %s", settings.instance, settings.share_group)
         stop.wait()

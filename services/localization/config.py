@@ -12,6 +12,7 @@ from pydantic import BaseModel, ConfigDict, Field, field_validator, model_valida
 from pydantic_settings import BaseSettings, SettingsConfigDict
 
 from shared.contracts.common import ObjectClass
+from shared.staleness import budget_field
 
 logger = logging.getLogger(__name__)
 
@@ -161,6 +162,7 @@ class LocalizationSettings(BaseSettings):
     )
 
     instance: str = Field(default="0", pattern=_NAME, title="Instance name (presence topic)")
+    staleness_budget_s: float = budget_field(5.0, "detections and track updates")
     share_group: str = Field(default="localization", pattern=_NAME, title="Shared subscription group")
     detections_from: Literal["detections", "tracked"] = Field(
         default="detections",

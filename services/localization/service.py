@@ -31,6 +31,7 @@ from shared.contracts.deadletter import DeadLetter
 from shared.contracts.detections import Detections
 from shared.contracts.localization import LocalizedObject
 from shared.contracts.tracks import TrackUpdate
+from shared.staleness import Staleness
 
 logger = logging.getLogger(__name__)
 
@@ -43,7 +44,12 @@ class LocalizationService:
     """Localizes each input message and publishes the results."""
 
     def __init__(
-        self, settings: LocalizationSettings, publish: Publish, *, clock: Callable[[], float] = time.monotonic
+        self,
+        settings: LocalizationSettings,
+        publish: Publish,
+        *,
+        clock: Callable[[], float] = time.monotonic,
+        wall: Callable[[], float] = time.time,
     ) -> None:
         self.settings = settings
         self._publish = publish
@@ -52,11 +58,17 @@ class LocalizationService:
         self.fixes = FixBuilder(settings, CameraModels(settings), self.grounds, self.motion)
         self._lock = threading.Lock()
         self.counters: Counter[str] = Counter()
+        self.staleness = Staleness(settings.staleness_budget_s, wall)
 
     def handle(self, topic: str, message: Message) -> list[LocalizedObject]:
-        """Localize one input message, publish its objects (or its dead letter) and return the objects."""
+        """Localize one input message, publish its objects (or its dead letter) and return the objects; a
+        message captured longer ago than the staleness budget is counted and gives nothing."""
         with self._lock:
             self.counters["received"] += 1
+            frame = getattr(message, "frame", None)
+            if frame is not None and not self.staleness.admit(frame.capture_time):
+                self.counters["dropped_stale"] += 1
+                return []
             try:
                 outcome = self._outcome(message)
             except REFUSALS as exc:

@@ -9,6 +9,7 @@ import threading
 from services.tracking.config import TrackingSettings
 from services.tracking.service import SERVICE, TrackingService, subscribe
 from shared.bus import Bus, BusSettings
+from shared.bus.status import StatusReporter
 from shared.runtime import run_service
 
 logger = logging.getLogger("services.tracking")
@@ -17,7 +18,7 @@ logger = logging.getLogger("services.tracking")
 def serve(settings: TrackingSettings, bus_settings: BusSettings, stop: threading.Event) -> int:
     """Connect, serve until ``stop``, say offline."""
     service = TrackingService(settings)
-    with Bus(bus_settings, service=SERVICE, instance=settings.instance) as bus:
+    with Bus(bus_settings, service=SERVICE, instance=settings.instance) as bus, StatusReporter(bus, service.staleness):
         subscribe(service, bus)
         logger.info("tracking %s serving %s", settings.instance, settings.cameras or "every camera of its partition")
         stop.wait()

@@ -12,6 +12,7 @@ from pydantic_settings import BaseSettings, SettingsConfigDict
 from services.tracking.mot import MotConfig
 from services.tracking.single import SingleTrackingConfig
 from services.tracking.trackers import TrackerModels
+from shared.staleness import budget_field
 
 logger = logging.getLogger(__name__)
 
@@ -26,6 +27,7 @@ class TrackingSettings(BaseSettings):
     )
 
     instance: str = Field(default="0", pattern=r"^[A-Za-z0-9_-]{1,64}$", title="Instance name (presence topic)")
+    staleness_budget_s: float = budget_field(2.0, "frames and detections")
     cameras: list[str] = Field(
         default_factory=list, title="Cameras served, as asset/camera (empty: every camera of this partition)"
     )

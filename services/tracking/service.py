@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import logging
 import threading
+import time
 from collections.abc import Callable, Hashable
 from datetime import datetime
 
@@ -23,6 +24,7 @@ from shared.contracts.detections import Detections
 from shared.contracts.frames import FrameHeader, FrameRef
 from shared.contracts.topics import CommandKind, Filters
 from shared.contracts.tracks import TrackUpdate as TrackMessage
+from shared.staleness import Staleness
 
 logger = logging.getLogger(__name__)
 
@@ -33,7 +35,7 @@ Outbox = list[tuple[str, Message]]
 class TrackingService:
     """The service's handlers; each returns the (topic, message) pairs to publish."""
 
-    def __init__(self, settings: TrackingSettings) -> None:
+    def __init__(self, settings: TrackingSettings, *, wall: Callable[[], float] = time.time) -> None:
         self.settings = settings
         self.single = SingleTracking(settings.single, settings.models)
         self.mot = MultiObjectTracking(settings.mot)
@@ -42,12 +44,13 @@ class TrackingService:
         self._commands: dict[str, str] = {}
         self._latest_capture: dict[str, datetime] = {}
         self.late_detections = 0
+        self.staleness = Staleness(settings.staleness_budget_s, wall)
         self._lock = threading.Lock()
 
     def handle_frame(self, header: FrameHeader, image: bytes) -> Outbox:
         """Move every track of the frame's camera onto it."""
         ref = header.frame
-        if not self.settings.serves(ref.asset, ref.camera):
+        if not self.settings.serves(ref.asset, ref.camera) or not self.staleness.admit(ref.capture_time):
             return []
         camera = f"{ref.asset}/{ref.camera}"
         frame = Frame(ref.seq, jpeg=image, size=(ref.width, ref.height))
@@ -68,10 +71,11 @@ class TrackingService:
 
         Detections of a frame captured no later than the last one the camera's tracks have seen (a copy sent
         again, or a frame overtaken by a later one from another detection worker) are counted and left: a
-        tracker stepped back in time would move every track the wrong way.
+        tracker stepped back in time would move every track the wrong way. Detections older than the
+        staleness budget are dropped (counted) the same way.
         """
         ref = message.frame
-        if not self.settings.serves(ref.asset, ref.camera):
+        if not self.settings.serves(ref.asset, ref.camera) or not self.staleness.admit(ref.capture_time):
             return []
         camera = f"{ref.asset}/{ref.camera}"
         found = [

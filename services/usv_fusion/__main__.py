@@ -11,6 +11,7 @@ from services.usv_fusion.config import FusionSettings
 from services.usv_fusion.matcher import ModelError
 from services.usv_fusion.service import SERVICE, FusionService, subscribe
 from shared.bus import Bus, BusSettings
+from shared.bus.status import StatusReporter
 from shared.runtime import configure_logging, stop_on_signals
 
 logger = logging.getLogger("services.usv_fusion")
@@ -27,7 +28,7 @@ def main() -> int:
         print(f"usv_fusion config error: {exc}", file=sys.stderr)
         return 1
     stop = stop_on_signals(logger)
-    with Bus(bus_settings, service=SERVICE, instance=settings.instance) as bus:
+    with Bus(bus_settings, service=SERVICE, instance=settings.instance) as bus, StatusReporter(bus, service.staleness):
         subscribe(service, bus)
         logger.info("usv_fusion %s fusing %s with %s", settings.instance, settings.groups, service.matcher)
         stop.wait()

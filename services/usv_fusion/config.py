@@ -9,6 +9,8 @@ from pathlib import Path
 from pydantic import BaseModel, ConfigDict, Field, model_validator
 from pydantic_settings import BaseSettings, SettingsConfigDict
 
+from shared.staleness import budget_field
+
 logger = logging.getLogger(__name__)
 
 REPO_ROOT = Path(__file__).resolve().parents[2]
@@ -159,6 +161,7 @@ class FusionSettings(BaseSettings):
     )
 
     instance: str = Field(default="0", pattern=r"^[A-Za-z0-9_-]{1,64}$", title="Instance name (presence topic)")
+    staleness_budget_s: float = budget_field(5.0, "LiDAR scans")
     groups: dict[str, tuple[str, str]] = Field(
         default_factory=lambda: {"harbour": ("usv_a", "usv_b")},
         title='USV pairs fused, by group name (JSON: {"harbour": ["usv_a", "usv_b"]})',

@@ -21,6 +21,7 @@ from shared.bus import Bus, Delivery
 from shared.contracts import topics
 from shared.contracts.topics import Filters
 from shared.contracts.usv import LidarScanHeader, ObstacleReport
+from shared.staleness import Staleness
 
 logger = logging.getLogger(__name__)
 
@@ -31,7 +32,9 @@ Outbox = list[tuple[str, ObstacleReport]]
 class FusionService:
     """The service's handler: each scan is checked, paired, and every completed pair fused into a report."""
 
-    def __init__(self, settings: FusionSettings, matcher: Matcher | None = None) -> None:
+    def __init__(
+        self, settings: FusionSettings, matcher: Matcher | None = None, *, wall: Callable[[], float] = time.time
+    ) -> None:
         self.settings = settings
         self.matcher = matcher if matcher is not None else OnnxMatcher(settings.model_path, threads=settings.threads)
         self.pipeline = FusionPipeline(settings.pipeline, self.matcher)
@@ -39,12 +42,14 @@ class FusionService:
         self.counters = {
             "scans": 0,
             "rejected_scans": 0,
+            "dropped_stale": 0,
             "other_usv_scans": 0,
             "pairs": 0,
             "failed_pairs": 0,
             "reports": 0,
         }
         self._lock = threading.Lock()
+        self.staleness = Staleness(settings.staleness_budget_s, wall)
 
     def _count(self, name: str) -> None:
         with self._lock:
@@ -54,9 +59,13 @@ class FusionService:
         """Offer one scan; returns the report of the pair it completes, if any.
 
         Raises :class:`CorruptScan` (after counting it) for a scan without points or with NaN/inf values,
-        so that the bus dead-letters it; a scan of a USV in no group is ignored.
+        so that the bus dead-letters it; a scan of a USV in no group is ignored, and one captured longer ago
+        than the staleness budget is counted and dropped.
         """
         self._count("scans")
+        if not self.staleness.admit(header.capture_time):
+            self._count("dropped_stale")
+            return []
         if self.settings.group_of(header.asset) is None:
             self._count("other_usv_scans")
             return []

@@ -46,6 +46,9 @@ class BusSettings(PlatformSettings):
         title="Send each packet at once (lower latency for sparse messages, lower throughput for bursts)",
     )
     frame_buffer: int = Field(default=4, ge=1, le=1000, title="QoS 0 messages buffered per subscription")
+    status_interval_s: float = Field(
+        default=5.0, gt=0, le=3600, title="Period of a service's status message (counters, dropped as stale, lag) (s)"
+    )
     unrouted_retry_s: float = Field(
         default=30.0,
         ge=0,

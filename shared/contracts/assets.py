@@ -43,6 +43,20 @@ class ServiceAvailability(Message):
     reason: str | None = Field(default=None, max_length=500, title="Why it went offline, when known")
 
 
+class ServiceStatus(Message):
+    """Periodic counters of one service instance: what its stages handled, dropped as stale, and how late."""
+
+    service: str = Field(min_length=1, max_length=64, title="Service name")
+    instance: str = Field(min_length=1, max_length=64, title="Instance name")
+    processed: int = Field(ge=0, title="Messages handled within the staleness budget since start")
+    dropped_stale: int = Field(ge=0, title="Messages dropped since start, captured longer ago than the budget")
+    lag_s: float | None = Field(
+        default=None, ge=0, le=1e7, title="Capture-to-handling lag of the last message handled (s); null before one"
+    )
+    budget_s: float = Field(gt=0, le=3600, title="The staleness budget of the service (s)")
+    interval_s: float = Field(gt=0, le=3600, title="Seconds until the next status")
+
+
 class CameraInfo(Model):
     """A camera of an asset, as the asset reports it."""
 

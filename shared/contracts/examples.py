@@ -10,6 +10,7 @@ from shared.contracts.assets import (
     Availability,
     CameraInfo,
     ServiceAvailability,
+    ServiceStatus,
     StreamState,
 )
 from shared.contracts.base import Message
@@ -88,6 +89,16 @@ def _ids(prefix: str) -> dict[str, object]:
 EXAMPLES: dict[TopicKind, Message] = {
     TopicKind.SERVICE_AVAILABILITY: ServiceAvailability(
         **_ids("availability"), service="detection", instance="0", state=Availability.ONLINE
+    ),
+    TopicKind.SERVICE_STATUS: ServiceStatus(
+        **_ids("service-status"),
+        service="localization",
+        instance="0",
+        processed=1200,
+        dropped_stale=35,
+        lag_s=0.42,
+        budget_s=5.0,
+        interval_s=5.0,
     ),
     TopicKind.ASSET_STATUS: AssetStatus(
         **_ids("status"),

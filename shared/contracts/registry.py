@@ -8,7 +8,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 from shared.contracts import topics
-from shared.contracts.assets import AssetStatus, ServiceAvailability
+from shared.contracts.assets import AssetStatus, ServiceAvailability, ServiceStatus
 from shared.contracts.base import Message
 from shared.contracts.commands import (
     CommandAck,
@@ -55,6 +55,14 @@ TOPICS: dict[TopicKind, TopicSpec] = {
             True,
             False,
             "Online/offline state of a service instance; the broker publishes the offline last will.",
+        ),
+        TopicSpec(
+            TopicKind.SERVICE_STATUS,
+            ServiceStatus,
+            1,
+            False,
+            False,
+            "Periodic counters of a service instance: messages handled, dropped as stale (older than its budget), lag.",
         ),
         TopicSpec(
             TopicKind.ASSET_STATUS,

@@ -38,6 +38,7 @@ class TopicKind(StrEnum):
     """Every kind of topic in the tree."""
 
     SERVICE_AVAILABILITY = "service_availability"
+    SERVICE_STATUS = "service_status"
     ASSET_STATUS = "asset_status"
     TELEMETRY = "telemetry"
     FRAMES = "frames"
@@ -91,6 +92,7 @@ def shared(group: str, topic_filter: str) -> str:
 
 TREE: dict[TopicKind, str] = {
     TopicKind.SERVICE_AVAILABILITY: "services/{service}/{instance}/availability",
+    TopicKind.SERVICE_STATUS: "services/{service}/{instance}/status",
     TopicKind.ASSET_STATUS: "assets/{asset}/status",
     TopicKind.TELEMETRY: "assets/{asset}/telemetry",
     TopicKind.FRAMES: "assets/{asset}/cameras/{camera}/frames",
@@ -184,6 +186,12 @@ def _cached(builder: Callable[P, str]) -> Callable[P, str]:
 def service_availability(service: str, instance: str) -> str:
     """Retained online/offline state (and last will) of one service instance."""
     return topic(TopicKind.SERVICE_AVAILABILITY, service=service, instance=instance)
+
+
+@_cached
+def service_status(service: str, instance: str) -> str:
+    """Periodic counters (processed, dropped as stale, lag) of one service instance."""
+    return topic(TopicKind.SERVICE_STATUS, service=service, instance=instance)
 
 
 @_cached
@@ -286,6 +294,7 @@ class Filters:
 
     ALL = f"{PREFIX}/#"
     SERVICE_AVAILABILITY = topic_filter(TopicKind.SERVICE_AVAILABILITY)
+    SERVICE_STATUS = topic_filter(TopicKind.SERVICE_STATUS)
     ASSET_STATUS = topic_filter(TopicKind.ASSET_STATUS)
     TELEMETRY = topic_filter(TopicKind.TELEMETRY)
     FRAMES = topic_filter(TopicKind.FRAMES)

@@ -185,7 +185,9 @@ def listener(request: pytest.FixtureRequest) -> Iterator[Listener]:
 def test_object_events_reach_the_tak_listener_as_valid_cot(mqtt_dev_broker: DevBroker, listener: Listener) -> None:
     settings = EventsSettings(tak_url=listener.url, stale_s=20, min_interval_s=0, sources="events")
     sender = CotSender(settings.tak_url)
-    bridge = CotBridge(settings, sender)
+    bridge = CotBridge(
+        settings, sender, wall=T0.timestamp
+    )  # the fixes are captured from T0 on: staleness counts from there
     bus = Bus(BusSettings(url=mqtt_dev_broker.url), service=SERVICE, instance=f"cot-{listener.scheme}")
     publisher = Bus(BusSettings(url=mqtt_dev_broker.url), service="backend", instance="cot", persistent=False)
     subscribe(bridge, bus)
@@ -221,7 +223,7 @@ def test_tracks_obstacles_and_assets_reach_the_listener_at_their_payload_positio
     uav, mast, usv, group = f"uav{tag}", f"mast{tag}", f"usv{tag}", f"harbour{tag}"
     settings = EventsSettings(tak_url=listener.url, min_interval_s=0.3, sources="tracks,obstacles,assets")
     sender = CotSender(settings.tak_url)
-    bridge = CotBridge(settings, sender).start()
+    bridge = CotBridge(settings, sender, wall=T0.timestamp).start()
     bus = Bus(BusSettings(url=mqtt_dev_broker.url), service=SERVICE, instance=f"cot2-{listener.scheme}")
     publisher = Bus(BusSettings(url=mqtt_dev_broker.url), service="ingest", instance=f"cot-{tag}", persistent=False)
     subscribe(bridge, bus)
@@ -311,7 +313,7 @@ def test_cot_positions_match_the_back_end_store(mqtt_broker: SecuredBroker, mong
     ).start()
     listener = Listener("tcp")
     sender = CotSender(listener.url)
-    bridge = CotBridge(EventsSettings(tak_url=listener.url, min_interval_s=0.2), sender).start()
+    bridge = CotBridge(EventsSettings(tak_url=listener.url, min_interval_s=0.2), sender, wall=T0.timestamp).start()
     bus = Bus(_creds(mqtt_broker, "events"), service=SERVICE, instance=f"store-{tag}", persistent=False)
     subscribe(bridge, bus)
     publishers = {

@@ -10,7 +10,7 @@ from datetime import timedelta
 import numpy as np
 import pytest
 
-from evaluation.usv_fusion.simdata import SimPair, simulate
+from evaluation.usv_fusion.simdata import EPOCH, SimPair, simulate
 from services.sim.harbour import HarbourConfig
 from services.sim.harbour.config import SceneConfig
 from services.usv_fusion.config import FusionSettings
@@ -47,7 +47,7 @@ def sim() -> SimPair:
 @pytest.fixture
 def running(mqtt_broker: SecuredBroker) -> Iterator[tuple[FusionService, Bus, Bus, list[Delivery]]]:
     """The fusion service, a relay publishing scans (the ingest account) and the back end listening."""
-    service = FusionService(FusionSettings(groups={"harbour": ("usv_a", "usv_b")}))
+    service = FusionService(FusionSettings(groups={"harbour": ("usv_a", "usv_b")}), wall=EPOCH.timestamp)
     fusion = Bus(_settings(mqtt_broker, SERVICE), service=SERVICE, instance="itest", persistent=False)
     publisher = Bus(_settings(mqtt_broker, "ingest"), service="ingest", instance="itest-usv", persistent=False)
     listener = Bus(_settings(mqtt_broker, "backend"), service="backend", instance="itest-usv", persistent=False)

@@ -17,7 +17,7 @@ from shared.contracts import topics
 from shared.contracts.assets import AssetStatus, Availability
 from shared.contracts.base import Message
 from shared.contracts.events import EventPhase, ObjectEvent
-from shared.contracts.examples import EXAMPLES
+from shared.contracts.examples import EXAMPLES, T0
 from shared.contracts.localization import LocalizedObject
 from shared.contracts.telemetry import Telemetry
 from shared.contracts.topics import TopicKind
@@ -56,7 +56,9 @@ def example(kind: TopicKind) -> Message:
 
 def bridge(clock: Clock, **settings: object) -> tuple[CotBridge, Recorder]:
     sender = Recorder()
-    return CotBridge(EventsSettings.model_validate(settings), sender, clock=clock, now=lambda: NOW), sender
+    return CotBridge(
+        EventsSettings.model_validate(settings), sender, clock=clock, now=lambda: NOW, wall=T0.timestamp
+    ), sender
 
 
 def test_throttle_sends_the_first_holds_the_newest_and_releases_it_after_the_interval() -> None:

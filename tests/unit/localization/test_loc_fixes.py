@@ -28,7 +28,10 @@ Outbox = list[tuple[str, Message]]
 def make_service(tmp_path: Path, **kwargs: object) -> tuple[LocalizationService, Outbox]:
     b.write_calibration(tmp_path)
     out: Outbox = []
-    service = LocalizationService(b.settings(tmp_path, **kwargs), lambda topic, m: out.append((topic, m)))
+    # the builders' frames are captured from T0 on: the staleness budget is measured from there
+    service = LocalizationService(
+        b.settings(tmp_path, **kwargs), lambda topic, m: out.append((topic, m)), wall=b.T0.timestamp
+    )
     return service, out
 
 

@@ -130,8 +130,8 @@ def test_detections_get_track_ids_that_stay_the_same_while_in_view() -> None:
 
 
 def test_detections_of_an_earlier_frame_than_the_last_are_left() -> None:
-    service = TrackingService(TrackingSettings())
     t0 = datetime(2026, 1, 1, tzinfo=UTC)
+    service = TrackingService(TrackingSettings(), wall=t0.timestamp)
 
     def detections(seq: int, seconds: float) -> Detections:
         ref = FrameRef(

@@ -7,7 +7,7 @@ from datetime import timedelta
 import numpy as np
 import pytest
 
-from evaluation.usv_fusion.simdata import SimPair
+from evaluation.usv_fusion.simdata import EPOCH, SimPair
 from services.usv_fusion.config import FusionSettings
 from services.usv_fusion.matcher import OnnxMatcher
 from services.usv_fusion.preprocess import CorruptScan
@@ -17,7 +17,8 @@ from shared.contracts import topics
 
 @pytest.fixture
 def service(matcher: OnnxMatcher) -> FusionService:
-    return FusionService(FusionSettings(groups={"harbour": ("usv_a", "usv_b")}), matcher)
+    # the simulated scans are captured from the simulation's epoch on: the staleness budget counts from there
+    return FusionService(FusionSettings(groups={"harbour": ("usv_a", "usv_b")}), matcher, wall=EPOCH.timestamp)
 
 
 def test_a_pair_of_scans_gives_a_report(service: FusionService, calm_pair: SimPair) -> None:
