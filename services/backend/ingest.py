@@ -15,7 +15,18 @@ from pymongo.errors import ConnectionFailure, PyMongoError
 from services.backend.lifecycle.engine import Lifecycle, Outcome
 from services.backend.lifecycle.snapshots import Snapshotter
 from services.backend.metrics import Metrics
-from services.backend.store import alerts, assets, commands, deadletters, events, objects, obstacles, snapshots, tracks
+from services.backend.store import (
+    alerts,
+    assets,
+    commands,
+    deadletters,
+    events,
+    objects,
+    obstacles,
+    service_status,
+    snapshots,
+    tracks,
+)
 from services.backend.store.database import Db
 from services.backend.store.downsample import Downsampler
 from services.backend.store.sequence import allocate
@@ -30,6 +41,7 @@ logger = logging.getLogger(__name__)
 
 SUBSCRIBED = (
     Filters.SERVICE_AVAILABILITY,
+    Filters.SERVICE_STATUS,
     Filters.ASSET_STATUS,
     Filters.TELEMETRY,
     Filters.DETECTIONS,
@@ -75,6 +87,7 @@ class Ingest:
         self.listeners: list[Callable[[], None]] = []
         self._builders: dict[TopicKind, Callable[[Any, datetime], Writes]] = {
             TopicKind.SERVICE_AVAILABILITY: assets.service_writes,
+            TopicKind.SERVICE_STATUS: service_status.status_writes,
             TopicKind.ASSET_STATUS: self._asset_status,
             TopicKind.TELEMETRY: self._telemetry,
             TopicKind.DETECTIONS: events.detections_writes,

@@ -2,7 +2,16 @@
 
 from __future__ import annotations
 
+import logging
+from collections.abc import Callable, Iterator
+from typing import Any
+
 from prometheus_client import CollectorRegistry, Counter, Gauge, Histogram
+from prometheus_client.core import CounterMetricFamily, GaugeMetricFamily, Metric
+from prometheus_client.registry import Collector
+from pymongo.errors import PyMongoError
+
+logger = logging.getLogger(__name__)
 
 _LAG_BUCKETS = (0.005, 0.01, 0.025, 0.05, 0.1, 0.25, 0.5, 1, 2.5, 5, 10, 30, 60, 300)
 _HTTP_BUCKETS = (0.001, 0.0025, 0.005, 0.01, 0.025, 0.05, 0.1, 0.25, 0.5, 1, 2.5, 10)
@@ -49,3 +58,36 @@ class Metrics:
         )
         self.stream_clients = Gauge("inus_backend_stream_clients", "Connected live-stream clients", registry=r)
         self.commands = Counter("inus_backend_commands", "Commands issued, per kind", ["kind"], registry=r)
+
+
+class ServiceStatusCollector(Collector):
+    """The services' own counters at scrape time, from their latest status messages in the store (so every back
+    end instance reports every service, whichever instance stored the status)."""
+
+    def __init__(self, load: Callable[[], list[dict[str, Any]]]) -> None:
+        self._load = load
+
+    def collect(self) -> Iterator[Metric]:
+        """Dropped as stale and handled (counters since the service started), and lag (gauge), per instance."""
+        labels = ["service", "instance"]
+        dropped = CounterMetricFamily(
+            "inus_service_dropped_stale", "Messages a service dropped as older than its staleness budget", labels=labels
+        )
+        processed = CounterMetricFamily(
+            "inus_service_processed", "Messages a service handled within its staleness budget", labels=labels
+        )
+        lag = GaugeMetricFamily(
+            "inus_service_lag_seconds", "Capture-to-handling lag of the last message a service handled", labels=labels
+        )
+        try:
+            docs = self._load()
+        except PyMongoError as exc:
+            logger.warning("service statuses not read for /metrics: %s", exc)
+            docs = []
+        for doc in docs:
+            names = [doc["service"], doc["instance"]]
+            dropped.add_metric(names, doc["dropped_stale"])
+            processed.add_metric(names, doc["processed"])
+            if doc.get("lag_s") is not None:
+                lag.add_metric(names, doc["lag_s"])
+        yield from (dropped, processed, lag)

@@ -17,7 +17,8 @@ from services.backend.lifecycle.engine import Lifecycle, LifecycleSettings
 from services.backend.lifecycle.snapshots import Snapshotter
 from services.backend.lifecycle.zonecache import ZoneCache
 from services.backend.live.hub import StreamHub
-from services.backend.metrics import Metrics
+from services.backend.metrics import Metrics, ServiceStatusCollector
+from services.backend.store import service_status
 from services.backend.store.database import Store
 from services.backend.sweeper import Periodic, apply_retention, expire_commands
 from shared.bus import Bus, BusSettings
@@ -37,6 +38,7 @@ class Backend:
         self.settings = settings
         self.metrics = Metrics()
         self.store = Store(settings)
+        self.metrics.registry.register(ServiceStatusCollector(lambda: service_status.list_statuses(self.store.db)))
         self.hub = StreamHub(
             self.store.db,
             poll_s=settings.stream_poll_s,

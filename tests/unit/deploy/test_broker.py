@@ -174,6 +174,7 @@ def _example(kind: TopicKind, asset: str = "uav1") -> str:
     """One concrete topic of each kind (a KeyError here means make_acl.py must learn a new kind)."""
     return {
         TopicKind.SERVICE_AVAILABILITY: topics.service_availability("detection", "0"),
+        TopicKind.SERVICE_STATUS: topics.service_status("detection", "0"),
         TopicKind.ASSET_STATUS: topics.asset_status(asset),
         TopicKind.TELEMETRY: topics.telemetry(asset),
         TopicKind.FRAMES: topics.frames(asset, "cam0"),
@@ -226,17 +227,19 @@ WRITES = {
         TopicKind.OBSTACLES,
         TopicKind.COMMAND_ACK,
         TopicKind.SERVICE_AVAILABILITY,
+        TopicKind.SERVICE_STATUS,
         TopicKind.DEAD_LETTER,
     },
     Role.BACKEND: {
         TopicKind.COMMAND,
         TopicKind.SERVICE_AVAILABILITY,
+        TopicKind.SERVICE_STATUS,
         TopicKind.DEAD_LETTER,
         TopicKind.OBJECT_EVENTS,
         TopicKind.ALERTS,
     },
     Role.READONLY: set(),
-    Role.BRIDGE: {TopicKind.SERVICE_AVAILABILITY, TopicKind.DEAD_LETTER},
+    Role.BRIDGE: {TopicKind.SERVICE_AVAILABILITY, TopicKind.SERVICE_STATUS, TopicKind.DEAD_LETTER},
 }
 READS = {
     Role.ASSET: {TopicKind.COMMAND},
@@ -278,7 +281,7 @@ def test_acl_matrix_per_role(role: Role) -> None:
     rules = RULES[role](user)
     for kind in TopicKind:
         topic = _example(kind, asset="uav1")
-        own = (TopicKind.SERVICE_AVAILABILITY, TopicKind.DEAD_LETTER, TopicKind.ALERTS)
+        own = (TopicKind.SERVICE_AVAILABILITY, TopicKind.SERVICE_STATUS, TopicKind.DEAD_LETTER, TopicKind.ALERTS)
         if kind in own and role in (Role.BACKEND, Role.BRIDGE):
             topic = topic.replace("detection", user)
         assert _allowed(rules, topic, Access.WRITE) == (kind in WRITES[role]), (role, kind, "write")
@@ -296,6 +299,8 @@ def test_services_speak_only_for_themselves() -> None:
     rules = RULES[Role.SERVICE]("tracking")
     assert _allowed(rules, topics.service_availability("tracking", "3"), Access.WRITE)
     assert not _allowed(rules, topics.service_availability("detection", "3"), Access.WRITE)
+    assert _allowed(rules, topics.service_status("tracking", "3"), Access.WRITE)
+    assert not _allowed(rules, topics.service_status("detection", "3"), Access.WRITE)
     assert not _allowed(rules, topics.dead_letter("detection"), Access.WRITE)
     for kind in CommandKind:
         assert not _allowed(rules, topics.command("uav1", "cam0", kind), Access.WRITE)

@@ -71,3 +71,24 @@ class ServiceList(StrictModel):
     """Every service instance seen."""
 
     items: list[ServiceItem] = Field(title="Service instances")
+
+
+class ServiceStatusItem(StrictModel):
+    """The latest counters of one service instance."""
+
+    service: str = Field(title="Service name")
+    instance: str = Field(title="Instance name")
+    processed: int = Field(title="Messages handled within the staleness budget since the instance started")
+    dropped_stale: int = Field(title="Messages dropped since start, captured longer ago than the budget")
+    lag_s: float | None = Field(default=None, title="Capture-to-handling lag of the last message handled (s)")
+    budget_s: float = Field(title="The instance's staleness budget (s)")
+    current: bool = Field(title="Whether the status is recent (within three of its intervals)")
+    timestamp: AwareDatetime = Field(title="Time of the status message")
+
+
+class ServiceStatusList(StrictModel):
+    """Every service instance's counters, and their sums for a status bar."""
+
+    items: list[ServiceStatusItem] = Field(title="Service instances")
+    dropped_stale: int = Field(title="Messages dropped as stale, summed over the instances")
+    lag_s: float | None = Field(title="Largest lag of the current instances (s); null when none is current")

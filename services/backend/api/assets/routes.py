@@ -11,6 +11,7 @@ from services.backend.api.assets.models import (
     AssetList,
     AssetQuery,
     ServiceList,
+    ServiceStatusList,
     TelemetryPage,
     TelemetryQuery,
 )
@@ -19,6 +20,7 @@ from services.backend.http import formats
 from services.backend.http.context import ctx
 from services.backend.http.routing import Api
 from services.backend.security.principals import Role
+from shared.contracts.base import utc_now
 
 api = Api("assets", "assets", "/api/v1")
 _GEO = ("application/json", formats.GEOJSON)
@@ -81,3 +83,15 @@ def telemetry(asset: str, query: TelemetryQuery) -> TelemetryPage | Response:
 def list_services() -> ServiceList:
     """From their retained availability messages."""
     return ServiceList(items=service.list_services(db=ctx().store.db))
+
+
+@api.route(
+    "GET",
+    "/services/status",
+    summary="Counters of every service instance: handled, dropped as stale (older than its budget), lag",
+    role=Role.VIEWER,
+    response=ServiceStatusList,
+)
+def service_statuses() -> ServiceStatusList:
+    """From their periodic status messages."""
+    return service.service_statuses(db=ctx().store.db, now=utc_now())

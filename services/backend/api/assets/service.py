@@ -2,11 +2,12 @@
 
 from __future__ import annotations
 
+from datetime import datetime, timedelta
 from typing import Any
 
-from services.backend.api.assets.models import AssetItem, ServiceItem
+from services.backend.api.assets.models import AssetItem, ServiceItem, ServiceStatusItem, ServiceStatusList
 from services.backend.http import formats
-from services.backend.store import assets
+from services.backend.store import assets, service_status
 from services.backend.store.database import Db
 from services.backend.store.query import Window
 from shared.contracts.telemetry import Telemetry
@@ -50,6 +51,23 @@ def list_services(*, db: Db) -> list[ServiceItem]:
         ServiceItem.model_validate({k: d[k] for k in ServiceItem.model_fields if k in d})
         for d in assets.list_services(db)
     ]
+
+
+CURRENT_INTERVALS = 3
+"""A status is current while no more than this many of its intervals have passed."""
+
+
+def service_statuses(*, db: Db, now: datetime) -> ServiceStatusList:
+    """Every service instance's latest counters; dropped summed, lag the largest of the current ones."""
+    items = []
+    for doc in service_status.list_statuses(db):
+        fresh = doc["timestamp"] >= now - timedelta(seconds=CURRENT_INTERVALS * doc["interval_s"])
+        fields = {k: doc[k] for k in ServiceStatusItem.model_fields if k in doc}
+        items.append(ServiceStatusItem.model_validate({**fields, "current": fresh}))
+    lags = [i.lag_s for i in items if i.current and i.lag_s is not None]
+    return ServiceStatusList(
+        items=items, dropped_stale=sum(i.dropped_stale for i in items), lag_s=max(lags) if lags else None
+    )
 
 
 def asset_feature(item: AssetItem) -> dict[str, Any]:
