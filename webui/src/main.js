@@ -33,6 +33,8 @@ import { SessionFlow } from "./app/session.js";
 
 /** How often ages, stale assets and fading obstacles are repainted without new data (ms). */
 const REPAINT_MS = 1000;
+/** How often the services' lag and stale drops are read (ms). */
+const LAG_POLL_MS = 5000;
 
 async function main() {
   const $ = (id) => document.getElementById(id);
@@ -169,6 +171,7 @@ async function main() {
   stream.on("unauthorized", () => api.logout(false));
 
   // --- session ----------------------------------------------------------------------------------
+  let lagTimer;
   const session = new SessionFlow(api, {
     onBegin: async () => {
       const may = api.mayCommand;
@@ -183,9 +186,13 @@ async function main() {
       menu.showZones(await zones.enable());
       await alerts.enable();
       alerts.refreshCount();
+      const lag = () => api.get("/services/status").then((s) => report.lag(s), () => {});
+      lag();
+      lagTimer = setInterval(lag, LAG_POLL_MS);
       document.body.classList.add("ready");
     },
     onEnd: () => {
+      clearInterval(lagTimer);
       stream.stop();
       player.select(null);
       document.body.classList.remove("ready");

@@ -3,7 +3,7 @@ import { test } from "node:test";
 import assert from "node:assert/strict";
 import { Commands, outcomeLevel } from "../src/app/commands.js";
 import { detectionItem, trackItem } from "../src/app/boxes.js";
-import { assetLine, streamLine, StatusReport } from "../src/app/status.js";
+import { assetLine, lagLine, streamLine, StatusReport } from "../src/app/status.js";
 import { CameraControl } from "../src/app/camera.js";
 import { nextZoom, nearestZoom } from "../src/ui/topmenu.js";
 import { State } from "../src/core/state.js";
@@ -83,6 +83,24 @@ test("status lines: a stalled stream makes an online asset red; the stream's ret
   assert.deepEqual(bar.lines.get("track:t-1"), ["alert", "Track t-1: lost"]);
   report.trackGone({ id: "t-1" });
   assert.equal(bar.lines.has("track:t-1"), false);
+});
+
+test("the lag box turns amber while the services drop stale work, and says how much", () => {
+  const item = { service: "localization", instance: "0", dropped_stale: 4, budget_s: 5 };
+  const busy = { items: [item], dropped_stale: 4, lag_s: 3.24 };
+  assert.deepEqual(lagLine(busy, 0), {
+    level: "warn",
+    text: "Lag 3.2 s, 4 stale dropped",
+    title: "localization/0: 4 dropped, budget 5 s",
+  });
+  assert.equal(lagLine(busy, 4).level, "ok", "no new drops since the last poll");
+  assert.deepEqual(lagLine({ items: [], dropped_stale: 0, lag_s: null }, undefined), { level: "ok", text: "Lag –", title: "" });
+  const lines = new Map();
+  const report = new StatusReport({ set: (key, level, text) => lines.set(key, [level, text]) });
+  report.lag(busy);
+  assert.deepEqual(lines.get("lag"), ["warn", "Lag 3.2 s, 4 stale dropped"]);
+  report.lag({ ...busy, lag_s: 0.5 });
+  assert.deepEqual(lines.get("lag"), ["ok", "Lag 0.5 s, 4 stale dropped"]);
 });
 
 test("zoom steps from the nearest menu level and stops at the ends", () => {

@@ -22,11 +22,31 @@ export function streamLine(s, delayMs) {
   return { level, text: `Back end: ${s}` };
 }
 
+/** Level and text of the pipeline's lag (GET /services/status): amber while work is being dropped as stale
+ * (the count grew since `previousDropped`), green otherwise. */
+export function lagLine(summary, previousDropped) {
+  const lag = summary.lag_s === null ? "–" : `${summary.lag_s.toFixed(1)} s`;
+  const dropped = summary.dropped_stale;
+  const text = dropped ? `Lag ${lag}, ${dropped} stale dropped` : `Lag ${lag}`;
+  const title = summary.items
+    .map((i) => `${i.service}/${i.instance}: ${i.dropped_stale} dropped, budget ${i.budget_s} s`)
+    .join("\n");
+  return { level: dropped > (previousDropped ?? 0) ? "warn" : "ok", text, title };
+}
+
 export class StatusReport {
   /** `bar`: the StatusBar the lines go to. */
   constructor(bar) {
     this.bar = bar;
     this.trackTimers = new Map();
+    this.dropped = undefined;
+  }
+
+  /** The services' counters: lag and what they dropped as stale. */
+  lag(summary) {
+    const { level, text, title } = lagLine(summary, this.dropped);
+    this.dropped = summary.dropped_stale;
+    this.bar.set("lag", level, text, title);
   }
 
   asset(a) {

@@ -1,8 +1,8 @@
-// The status bar: coloured boxes (green normal, red alert and pulsing, blue information).
+// The status bar: coloured boxes (green normal, red alert and pulsing, amber warning, blue information).
 
 import { el, setText } from "../core/dom.js";
 
-export const LEVELS = ["ok", "alert", "info"];
+export const LEVELS = ["ok", "alert", "warn", "info"];
 
 export class StatusBar {
   constructor(root, onClick) {
