@@ -69,7 +69,8 @@ class Running:
 
     def service(self, folder: Path, settings: BusSettings | None = None) -> LocalizationService:
         bus = self.bus(SERVICE, settings)
-        service = LocalizationService(b.settings(folder, share_group=self.group), bus.publish)
+        # the builders' frames are captured from T0 on: the staleness budget counts from there
+        service = LocalizationService(b.settings(folder, share_group=self.group), bus.publish, wall=b.T0.timestamp)
         subscribe(service, bus)
         bus.start()
         assert bus.wait_connected(WAIT_S), bus.last_error
