@@ -6,6 +6,7 @@ import csv
 import io
 import re
 import threading
+import time
 import uuid
 from collections.abc import Iterator
 from dataclasses import dataclass
@@ -18,6 +19,7 @@ from pymongo import MongoClient
 from services.backend.config import BackendSettings
 from services.backend.service import Backend
 from shared.bus import Bus, BusSettings, Delivery
+from shared.bus.status import StatusReporter
 from shared.contracts import topics
 from shared.contracts.assets import Availability
 from shared.contracts.base import new_id
@@ -28,6 +30,7 @@ from shared.contracts.localization import FixSource, LocalizedObject
 from shared.contracts.topics import CommandKind, TopicKind
 from shared.contracts.tracks import TrackState, TrackUpdate
 from shared.contracts.usv import Obstacle, ObstacleReport, ObstacleSize
+from shared.staleness import Staleness
 from tests.fixtures.mosquitto import SecuredBroker
 from tests.polling import wait_until
 
@@ -538,3 +541,29 @@ def test_retention_deletes_what_is_older_than_configured(env: Env) -> None:
     deleted = apply_retention(env.backend.store.db, {"localized": 3600})
     assert deleted["localized"] >= 1
     assert [d["_id"] for d in coll.find({"camera": "old"})] == [recent.id]
+
+
+def test_service_statuses_are_kept_per_instance_and_shown_on_metrics(env: Env) -> None:
+    budget = Staleness(2.0)
+    now = datetime.now(UTC)
+    assert budget.admit(now) and not budget.admit(now - timedelta(seconds=30))
+    reporter = StatusReporter(env.tracking, budget, interval_s=60.0)  # the tracking account speaks for tracking
+    newer = reporter.status()
+    older = newer.model_copy(update={"id": new_id(), "timestamp": now - timedelta(seconds=10), "dropped_stale": 0})
+    env.tracking.publish(topics.service_status("tracking", "itest"), newer).wait_for_publish(5)
+    env.tracking.publish(topics.service_status("tracking", "itest"), older).wait_for_publish(5)
+
+    def mine() -> dict[str, Any] | None:
+        items = env.get("/api/v1/services/status").json["items"]
+        return next((i for i in items if (i["service"], i["instance"]) == ("tracking", "itest")), None)
+
+    assert wait_until(lambda: mine() is not None)
+    time.sleep(0.5)  # the older status, stored after it, does not win
+    item = mine()
+    assert item is not None and item["dropped_stale"] == 1 and item["processed"] == 1 and item["current"]
+    summary = env.get("/api/v1/services/status").json
+    assert summary["dropped_stale"] >= 1 and summary["lag_s"] is not None
+    metrics = env.client.get("/metrics").data.decode()
+    assert 'inus_service_dropped_stale_total{instance="itest",service="tracking"} 1.0' in metrics
+    assert 'inus_service_processed_total{instance="itest",service="tracking"} 1.0' in metrics
+    assert env.client.get("/api/v1/services/status").status_code == 401
