@@ -11,7 +11,8 @@ from typing import Any
 import pytest
 
 from shared.contracts import topics
-from shared.contracts.assets import Availability
+from shared.contracts.assets import Availability, ServiceStatus
+from shared.contracts.base import new_id, utc_now
 from shared.contracts.common import BBox
 from shared.contracts.topics import CommandKind
 from tests.e2e import messages as m
@@ -208,3 +209,16 @@ def test_viewer_sees_everything_but_cannot_command(
         assert officer.errors == []
     finally:
         viewer.close()
+
+
+def test_stale_drops_turn_the_lag_box_amber(platform: Platform, page: Any) -> None:
+    status = ServiceStatus(
+        service="localization", instance="e2e", processed=10, dropped_stale=0, lag_s=0.3, budget_s=5.0, interval_s=5.0
+    )
+    topic = topics.service_status(status.service, status.instance)
+    assert platform.publisher.publish(topic, status.to_json()) == 0
+    page.wait_for_selector("[data-key='lag'].status-ok", timeout=15_000)  # read every 5 s
+    dropping = status.model_copy(update={"id": new_id(), "timestamp": utc_now(), "dropped_stale": 7, "lag_s": 4.2})
+    assert platform.publisher.publish(topic, dropping.to_json()) == 0
+    page.wait_for_selector("[data-key='lag'].status-warn", timeout=15_000)
+    assert page.locator("[data-key='lag']").inner_text() == "Lag 4.2 s, 7 stale dropped"
