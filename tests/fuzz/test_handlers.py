@@ -35,7 +35,7 @@ from shared.contracts.base import Message
 from shared.contracts.commands import AckStatus
 from shared.contracts.common import BBox
 from shared.contracts.deadletter import DeadLetter
-from shared.contracts.examples import COMMAND_EXAMPLES
+from shared.contracts.examples import COMMAND_EXAMPLES, T0
 from shared.contracts.frames import FrameHeader, encode_frame
 from shared.contracts.topics import CommandKind, TopicKind
 from shared.contracts.usv import encode_scan
@@ -89,7 +89,7 @@ def detection() -> Iterator[tuple[BusHarness, DetectionService, list[Message]]]:
 def tracking() -> Iterator[tuple[BusHarness, TrackingService]]:
     """The tracking service's subscriptions on a fresh bus."""
     harness = BusHarness("tracking")
-    service = TrackingService(TrackingSettings())
+    service = TrackingService(TrackingSettings(), wall=T0.timestamp)  # the examples are captured at T0
     subscribe_tracking(service, harness.bus)
     try:
         yield harness, service
@@ -106,7 +106,7 @@ def _matcher() -> OnnxMatcher:
 def fusion() -> Iterator[tuple[BusHarness, FusionService]]:
     """The fusion service's subscription on a fresh bus (USVs usv1 and usv2 in group harbour)."""
     harness = BusHarness("usv_fusion")
-    service = FusionService(FusionSettings(groups={"harbour": ("usv1", "usv2")}), _matcher())
+    service = FusionService(FusionSettings(groups={"harbour": ("usv1", "usv2")}), _matcher(), wall=T0.timestamp)
     subscribe_fusion(service, harness.bus)
     try:
         yield harness, service
@@ -120,7 +120,7 @@ def localization() -> Iterator[tuple[BusHarness, LocalizationService]]:
     with tempfile.TemporaryDirectory() as folder:
         b.write_calibration(Path(folder))
         harness = BusHarness("localization")
-        service = LocalizationService(b.settings(Path(folder)), harness.bus.publish)
+        service = LocalizationService(b.settings(Path(folder)), harness.bus.publish, wall=T0.timestamp)
         subscribe_localization(service, harness.bus)
         try:
             yield harness, service
