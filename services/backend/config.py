@@ -9,7 +9,8 @@ from pydantic import AliasChoices, Field, SecretStr, field_validator, model_vali
 from pydantic_settings import SettingsConfigDict
 
 from services.backend.security.passwords import weakness
-from shared.settings import PlatformSettings, uri_credentials_problem
+from shared.settings import FILE_SUFFIX, PlatformSettings, env_name, uri_credentials_problem
+from shared.settings import weakness as secret_weakness
 
 REPO_ROOT = Path(__file__).resolve().parents[2]
 
@@ -27,6 +28,7 @@ DEFAULT_RETENTION_S: dict[str, int] = {
     "command_log": 365 * DAY_S,
     "dead_letters": 7 * DAY_S,
     "object_events": 30 * DAY_S,
+    "object_log": 7 * DAY_S,
     "snapshots": 30 * DAY_S,
     "alerts": 365 * DAY_S,
     "alert_log": 365 * DAY_S,
@@ -37,7 +39,7 @@ class BackendSettings(PlatformSettings):
     """Everything the back end can be told; every field is documented by its title."""
 
     model_config = SettingsConfigDict(env_prefix="INUS_BACKEND_", extra="forbid", populate_by_name=True)
-    secret_fields: ClassVar[frozenset[str]] = frozenset({"admin_password", "mongo_uri"})
+    secret_fields: ClassVar[frozenset[str]] = frozenset({"admin_password", "mongo_uri", "whep_upstream_token"})
 
     mode: Literal["development", "production"] = Field(
         default="development",
@@ -75,11 +77,17 @@ class BackendSettings(PlatformSettings):
     csv_max_rows: int = Field(default=100_000, ge=1, title="Most rows in one CSV export")
     session_ttl_s: int = Field(default=12 * 3600, ge=60, title="Lifetime of a login session token (s)")
     token_cache_s: float = Field(default=2.0, ge=0, le=60, title="How long a checked token is trusted without a lookup")
-    login_max_failures: int = Field(default=5, ge=1, title="Failed logins per user name within the window")
-    login_max_attempts_per_ip: int = Field(
-        default=30, ge=1, title="Login attempts per client address within the window"
+    login_max_failures: int = Field(
+        default=5, ge=1, title="Failed logins per user name and address before that pair must wait (back-off)"
     )
-    login_window_s: float = Field(default=300.0, gt=0, title="Login rate-limit window (s)")
+    login_max_failures_per_ip: int = Field(
+        default=30, ge=1, title="Failed logins per address, any user name, before that address must wait (back-off)"
+    )
+    login_backoff_s: float = Field(default=1.0, gt=0, le=3600, title="First back-off wait; it doubles per failure (s)")
+    login_backoff_max_s: float = Field(default=300.0, gt=0, le=86_400, title="Longest back-off wait (s)")
+    login_window_s: float = Field(
+        default=900.0, gt=0, title="Failures are forgotten this long after the back-off ends without another (s)"
+    )
     trust_forwarded_for: bool = Field(default=False, title="Take the client address from X-Forwarded-For (proxy)")
     admin_username: str = Field(default="admin", pattern=r"^[A-Za-z0-9_.@-]{1,64}$", title="Initial admin user name")
     admin_password: SecretStr | None = Field(default=None, title="Initial admin password (created when missing)")
@@ -90,7 +98,12 @@ class BackendSettings(PlatformSettings):
         title="Folders of offline base layers (MBTiles, PMTiles, GeoTIFF files), rescanned as files come and go",
     )
     csp_img_src: list[str] = Field(default_factory=list, title="Extra image sources allowed by the CSP (map tiles)")
-    csp_connect_src: list[str] = Field(default_factory=list, title="Extra connect sources allowed by the CSP (WHEP)")
+    whep_upstream_token: SecretStr | None = Field(
+        default=None, title="Bearer token sent to ingest's WHEP endpoints (ingest's INUS_INGEST_WHEP_TOKEN; None: none)"
+    )
+    whep_upstream_timeout_s: float = Field(
+        default=10.0, gt=0, le=120, title="Longest wait for ingest's WHEP endpoint to answer a proxied request (s)"
+    )
     stream_poll_s: float = Field(default=0.25, gt=0, le=10, title="How often the live stream looks for new entries")
     stream_keepalive_s: float = Field(default=15.0, gt=0, title="Comment sent on an idle live stream every ... (s)")
     stream_gap_grace_s: float = Field(
@@ -107,6 +120,16 @@ class BackendSettings(PlatformSettings):
         default=64, ge=0, le=10_000, title="Frames kept to cut event snapshots from (0: no snapshots, no frames read)"
     )
     event_sweep_s: float = Field(default=0.5, gt=0, le=60, title="How often events unseen are looked for (s)")
+    alert_hysteresis_m: float = Field(
+        default=3.0, ge=0, le=1000, title="An object enters (leaves) a zone this far inside (outside) its boundary (m)"
+    )
+    alert_presence_memory_s: float = Field(
+        default=60.0, gt=0, le=86_400, title="An object's zones are remembered this long unseen (s)"
+    )
+    alert_rule_max: int = Field(default=20, ge=1, le=100_000, title="Alerts a rule raises per window at most")
+    alert_rule_window_s: float = Field(
+        default=60.0, ge=0, le=86_400, title="Window of the per-rule limit; the rest are grouped (0: no limit, s)"
+    )
 
     @field_validator("retention_s")
     @classmethod
@@ -117,6 +140,14 @@ class BackendSettings(PlatformSettings):
         if any(v < 0 for v in value.values()):
             raise ValueError("retention must be >= 0 seconds")
         return {**DEFAULT_RETENTION_S, **value}
+
+    def production_problems(self) -> list[str]:
+        """A WHEP upstream token that is set but weak (unset: ingest's WHEP endpoints are open to the back end)."""
+        if self.whep_upstream_token is None:
+            return []
+        reason = secret_weakness(self.whep_upstream_token.get_secret_value())
+        variable = env_name(type(self), "whep_upstream_token")
+        return [f"{variable} (or {variable}{FILE_SUFFIX}): refused because {reason}"] if reason else []
 
     @model_validator(mode="after")
     def _production(self) -> BackendSettings:

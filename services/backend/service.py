@@ -10,6 +10,7 @@ from pymongo.errors import ConnectionFailure
 from services.backend.api.users.service import ensure_admin
 from services.backend.app import create_app
 from services.backend.batching import Batcher
+from services.backend.command_watch import CommandWatch
 from services.backend.config import BackendSettings
 from services.backend.http.context import BackendContext
 from services.backend.ingest import SUBSCRIBED, Ingest
@@ -57,9 +58,15 @@ class Backend:
                 update_interval_s=settings.event_update_interval_s,
                 trajectory_interval_s=settings.event_trajectory_interval_s,
                 trajectory_max=settings.event_trajectory_max,
+                hysteresis_m=settings.alert_hysteresis_m,
+                presence_memory_s=settings.alert_presence_memory_s,
+                rule_max_alerts=settings.alert_rule_max,
+                rule_window_s=settings.alert_rule_window_s,
             ),
             self.zone_cache.get,
         )
+        self.metrics.untracked_fixes.set_function(lambda: self.lifecycle.untracked)
+        self.metrics.alerts_grouped.set_function(lambda: self.lifecycle.limiter.held)
         self.ingest = Ingest(
             self.store.db,
             self.metrics,
@@ -71,6 +78,9 @@ class Backend:
         )
         self.ingest.listeners.append(self.hub.wake)
         self.batcher: Batcher | None = None
+        self.generated_password: str | None = None
+        """The initial admin's password when this start generated it (development mode), to show once."""
+        self.command_watch = CommandWatch(self.store.db, self.metrics)
         db = self.store.db
         self.housekeeping = [
             Periodic("command-timeouts", COMMAND_SWEEP_S, lambda: expire_commands(db, self.hub.wake)),
@@ -109,13 +119,7 @@ class Backend:
     def start(self) -> Backend:
         """Prepare the store (indexes, initial admin), then consume the bus and follow the stream."""
         self._setup_store()
-        generated = ensure_admin(db=self.store.db, settings=self.settings)
-        if generated is not None:
-            logger.warning(
-                "created admin %r with the generated password %s (development mode: set INUS_BACKEND_ADMIN_PASSWORD)",
-                self.settings.admin_username,
-                generated,
-            )
+        self.generated_password = ensure_admin(db=self.store.db, settings=self.settings)
         self.hub.start()
         self.batcher = Batcher(
             self.ingest.store,
@@ -126,6 +130,7 @@ class Backend:
         )
         for topic_filter in SUBSCRIBED:
             self.bus.subscribe_deferred(topic_filter, self.batcher.put, share_group=SHARE_GROUP)
+        self.bus.subscribe(Filters.COMMANDS, self.command_watch.handle, share_group=SHARE_GROUP)
         if self.settings.snapshot_frames:
             self.bus.subscribe_deferred(Filters.FRAMES, self.ingest.frame)
         self.bus.start()

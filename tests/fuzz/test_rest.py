@@ -40,10 +40,14 @@ ERROR_CODES = {
     "unsupported_media_type",
     "user_exists",
     "last_admin",
+    "acknowledged",
     "rate_limited",
     "invalid_overlay",
+    "video_refused",
 }
 """The 4xx codes of docs/api.md."""
+for _media in ("application/sdp", "application/trickle-ice-sdpfrag"):  # WHEP signalling: text sent as raw bytes
+    schemathesis.serializer.alias(_media, "application/octet-stream")
 STREAMING = "/api/v1/stream"
 """The live stream never ends by itself: left out of the generated calls (its errors are checked below)."""
 LOGOUT = "/api/v1/auth/logout"
@@ -79,7 +83,7 @@ def rest(mqtt_dev_broker: DevBroker, mongo_uri: str, tmp_path_factory: pytest.Te
         instance=f"fuzz-{uuid.uuid4().hex[:6]}",
         webui_dir=webui,
         token_cache_s=0,
-        login_max_attempts_per_ip=10_000,
+        login_max_failures_per_ip=10_000,
     )
     bus = BusSettings(url=mqtt_dev_broker.url, session_expiry_s=0)
     backend = Backend(settings, bus).start()

@@ -97,6 +97,7 @@ def make_settings(db_name: str, mongo_uri: str, **extra: Any) -> BackendSettings
         ingest_batch_wait_ms=2,
         stream_poll_s=0.05,
         token_cache_s=0,
+        login_backoff_s=60.0,  # a back-off that cannot run out while the login test runs, however loaded
         **extra,
     )
 
@@ -124,7 +125,10 @@ def env(mqtt_broker: SecuredBroker, mongo_uri: str) -> Iterator[Env]:
         )
         assert created.status_code == 201, created.json
         tokens[role] = login(client, f"{role}1", PASSWORD)
-    publisher = Bus(bus_settings(mqtt_broker, "ingest"), service="ingest", instance="itest", persistent=False)
+    # The localization account: the one that may publish localized objects (and, as every service, the rest).
+    publisher = Bus(
+        bus_settings(mqtt_broker, "localization"), service="localization", instance="itest", persistent=False
+    )
     tracking = Bus(bus_settings(mqtt_broker, "tracking"), service="tracking", instance="itest", persistent=False)
     seen: list[Delivery] = []
     tracking.subscribe(topics.Filters.COMMANDS, seen.append)
@@ -233,6 +237,8 @@ def test_filters_pagination_geojson_and_csv(env: Env) -> None:
     rows = list(csv.DictReader(io.StringIO(exported.data.decode())))
     assert [r["id"] for r in rows] == [m.id for m in messages]
     assert float(rows[0]["position.lat"]) == messages[0].position.lat
+    limited = env.get(f"/api/v1/events?camera={camera}&format=csv&sort=time&limit=4")
+    assert [r["id"] for r in csv.DictReader(io.StringIO(limited.data.decode()))] == [m.id for m in messages[:4]]
 
 
 def test_assets_telemetry_tracks_and_obstacles(env: Env) -> None:
@@ -331,6 +337,13 @@ def test_a_last_will_older_than_the_online_status_still_takes_the_asset_offline(
 
 
 def test_command_is_sent_audited_acknowledged_or_timed_out(env: Env) -> None:
+    status = EXAMPLES[TopicKind.ASSET_STATUS].model_copy(update={"id": new_id(), "asset": "uav1"})
+    env.publish(status)
+    assert wait_until(lambda: env.get("/api/v1/assets/uav1").status_code == 200)
+    for asset, camera in (("nosuchasset", "rgb"), ("uav1", "nosuchcamera")):
+        unknown = env.post("/api/v1/commands/zoom", {"asset": asset, "camera": camera, "zoom": 4})
+        assert unknown.status_code == 404 and unknown.json["error"]["code"] == "not_found", unknown.json
+        assert not env.get(f"/api/v1/commands?asset={asset}").json["items"]  # refused before the audit trail
     sent = env.post("/api/v1/commands/zoom", {"asset": "uav1", "camera": "rgb", "zoom": 4})
     assert sent.status_code == 202 and sent.json["status"] == "pending" and sent.json["issued_by"] == "officer1"
     command_id = sent.json["id"]

@@ -86,6 +86,7 @@ async function main() {
     onBox: (cam, box, frameSeq) => cameraControl.startTrack(cam, box, frameSeq),
     onPoint: (cam, pixel) => cameraControl.pointAtPixel(cam, pixel),
     onState: (cam, s) => report.video(cam.key, s),
+    token: () => api.token,
   });
   const menu = new TopMenu($("top-menu"), settings, {
     camera: (key) => cameraControl.watch(key),
@@ -152,6 +153,7 @@ async function main() {
   const overlay = ({ frame }, { key, captureMs, item }) => player.addBox(frame.asset, frame.camera, key, captureMs, item);
   routeEntries(stream, {
     localized: (d) => state.applyLocalized(d),
+    objects: (d) => state.applyObjectEvent(d),
     assets: (d) => state.applyAsset(d, true),
     telemetry: (d) => state.applyTelemetry(d),
     obstacles: (d) => state.applyObstacle(d),

@@ -16,6 +16,7 @@ from pydantic import BaseModel, ValidationError
 
 from services.backend.http.auth import authorize
 from services.backend.http.errors import ApiError, invalid
+from services.backend.security.depth import TooDeep, load_json
 from services.backend.security.principals import Role
 
 MAX_LIST_VALUES = 100
@@ -41,6 +42,10 @@ class RouteSpec:
     token_in_query: bool = False
     upload: tuple[str, ...] = ()
     """Media types of a file sent as the raw body (the view gets it as ``upload``: bytes and media type)."""
+    errors: tuple[int, ...] = ()
+    """Error statuses of the route's own (409, 503...), documented beside those every route of its kind has."""
+    also: tuple[int, ...] = ()
+    """Further statuses answered with the response model (``/health``'s 503 while degraded)."""
 
 
 class Api:
@@ -66,6 +71,8 @@ class Api:
         media: tuple[str, ...] = ("application/json",),
         token_in_query: bool = False,
         upload: tuple[str, ...] = (),
+        errors: tuple[int, ...] = (),
+        also: tuple[int, ...] = (),
     ) -> Callable[[Callable[..., Any]], Callable[..., Response]]:
         """Register a view: it receives path arguments, and ``query``/``body`` as validated models."""
 
@@ -84,6 +91,8 @@ class Api:
                 media,
                 token_in_query,
                 upload,
+                errors,
+                also,
             )
             self.specs.append(spec)
 
@@ -134,10 +143,15 @@ def parse_query(model: type[BaseModel]) -> BaseModel:
 
 
 def parse_body(model: type[BaseModel]) -> BaseModel:
-    """The JSON body as ``model`` (an object, validated; unknown fields refused)."""
+    """The JSON body as ``model`` (an object at most MAX_DEPTH deep, validated; unknown fields refused)."""
     if not request.is_json:
         raise ApiError(415, "unsupported_media_type", "send the body as application/json")
-    data = request.get_json(silent=True)
+    try:
+        data = load_json(request.get_data(cache=False))
+    except TooDeep as exc:
+        raise ApiError(400, "invalid_json", f"the body is refused: {exc}") from exc
+    except ValueError as exc:
+        raise ApiError(400, "invalid_json", "the body is not valid JSON") from exc
     if not isinstance(data, dict):
         raise ApiError(400, "invalid_json", "the body must be a JSON object")
     try:
