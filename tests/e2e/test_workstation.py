@@ -132,10 +132,15 @@ def test_zoom_menu_and_point_mode_send_commands(platform: Platform, page: Any, a
     platform.publish(m.fix(ASSET, CAMERA, "point-a", *a))
     platform.publish(m.fix(ASSET, CAMERA, "point-b", *b))
     page.click("#event-list li[data-id='point-a']", timeout=5000)
-    ends = wait_until(
-        lambda: (pa := marker_centre(page, "point-a")) and (pb := marker_centre(page, "point-b")) and (pa, pb),
-        timeout=2.0,
-    )
+
+    def settled() -> tuple[tuple[float, float], tuple[float, float]] | None:
+        """Both markers, once the cluster layer's animation to the new zoom has ended (two equal readings)."""
+        first = (marker_centre(page, "point-a"), marker_centre(page, "point-b"))
+        time.sleep(0.1)
+        again = (marker_centre(page, "point-a"), marker_centre(page, "point-b"))
+        return again if again[0] and again[1] and first == again else None  # type: ignore[return-value]
+
+    ends = wait_until(settled, timeout=3.0)
     assert ends, "both markers on the map"
     (xa, ya), (xb, yb) = ends
     assert distance((xa, ya), (xb, yb)) > 60.0

@@ -30,11 +30,15 @@ export class Inspector {
     this.shown = { kind, id, position };
     const body = el("div", { class: "inspect" }, content[0], content[1], el("div", {}, position, content[2] || ""), ...content.slice(3));
     this.popup.setLatLng([p.lat, p.lon]).setContent(body).openOn(this.view.map);
+    this.popup.getElement().style.removeProperty("pointer-events");
   }
 
   /** Close the popup (the officer's next click on the map is for the map, as in point mode). */
   close() {
     this.shown = null;
+    // the popup fades out for 200 ms after closing: it must not take a click meanwhile
+    const node = this.popup.getElement();
+    if (node) node.style.pointerEvents = "none";
     this.view.map.closePopup(this.popup);
   }
 
