@@ -1,14 +1,19 @@
-"""Back-end benchmark: MQTT QoS 1 -> store ingest beside raw insert_many, and REST latency on 100,000 events.
+"""Back-end benchmark: MQTT QoS 1 -> store ingest beside a raw pipeline doing the same writes, and REST latency.
 
 Starts its own Mosquitto (development config, unlimited queue) and nx-27017 (or uses ``MONGO_URI``):
 
-    .venv/bin/python bench/backend.py [--events 20000] [--store 100000] [--requests 200]
+    .venv/bin/python bench/backend.py [--events 20000] [--store 100000] [--requests 200] [--quick]
 
 Prints one JSON object on its last line with ``ingest_events_per_s`` (events published by another process while
 the back end stores them), ``ingest_drain_events_per_s`` (a backlog queued at the broker, drained by the back end
-alone), ``raw_insert_per_s`` (pymongo insert_many of the same documents into the same server, same indexes; the mean
-of a run before and one after the ingest runs),
-``ingest_ratio`` and ``rest_p95_ms`` (GET /api/v1/events: a filtered page of 100 from a store of 100,000).
+alone), ``raw_pipeline_per_s`` (the bare engines doing what the ingest does with the same fixes: per batch of the
+back end's batch size one sequence allocation, the object events' upserts, the fixes' ``insert_many`` into the same
+server with the same indexes, and a QoS 1 publish of each object event with bare paho; the documents, updates and
+payloads are built beforehand by the back end's own builders and lifecycle; the mean of a run before and one after
+the ingest runs), ``ingest_ratio`` and ``rest_p95_ms`` (GET /api/v1/events: a filtered page of 100 from a store of
+100,000). Losses are counted on both sides: ``ingest_lost`` (fixes or object events missing from the store after
+the runs), ``raw_lost`` (the same, plus publications not acknowledged). ``raw_side`` and ``ingest_side`` say what
+each side did.
 """
 
 from __future__ import annotations
@@ -25,8 +30,8 @@ import subprocess
 import sys
 import tempfile
 import time
-from collections.abc import Iterator
-from contextlib import contextmanager
+from collections import defaultdict
+from dataclasses import dataclass
 from datetime import UTC, datetime, timedelta
 from pathlib import Path
 from typing import Any
@@ -35,19 +40,25 @@ from urllib.parse import urlsplit
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
-import paho.mqtt.client as mqtt  # noqa: E402
-from paho.mqtt.enums import CallbackAPIVersion  # noqa: E402
-from pymongo import MongoClient  # noqa: E402
+from pymongo import MongoClient, ReturnDocument, UpdateOne  # noqa: E402
 
-from broker.conf import DEVELOPMENT_CONF, render  # noqa: E402
+from bench.support.paho import SIDE, close, raw_client  # noqa: E402
+from bench.support.servers import servers  # noqa: E402
 from services.backend.config import BackendSettings  # noqa: E402
+from services.backend.ingest import lifecycle_writes  # noqa: E402
+from services.backend.lifecycle.engine import Lifecycle, LifecycleSettings  # noqa: E402
 from services.backend.server import HttpServer  # noqa: E402
 from services.backend.service import Backend  # noqa: E402
+from services.backend.store import events as event_store  # noqa: E402
 from services.backend.store.documents import message_doc  # noqa: E402
+from services.backend.store.objects import OBJECT_EVENTS  # noqa: E402
 from services.backend.store.schema import ensure_schema  # noqa: E402
-from services.stack.servers import LOOPBACK, find_mosquitto, find_nx, free_port, mongo_ping, nx_command, port_open  # noqa: E402
+from services.backend.store.sequence import COUNTERS, STREAM  # noqa: E402
+from services.backend.store.writes import Writes  # noqa: E402
+from services.stack.servers import LOOPBACK  # noqa: E402
 from shared.bus import BusSettings  # noqa: E402
 from shared.contracts import topics  # noqa: E402
+from shared.contracts.base import utc_now  # noqa: E402
 from shared.contracts.common import BBox, GeoPosition, ObjectClass, UtmPosition  # noqa: E402
 from shared.contracts.localization import FixSource, LocalizedObject, Uncertainty  # noqa: E402
 
@@ -58,6 +69,40 @@ LABELS = (ObjectClass.PERSON, ObjectClass.VEHICLE, ObjectClass.VESSEL)
 ASSETS = ("uav1", "uav2", "cam2")
 PASSWORD = "bench-admin-password-1"
 INSERT_CHUNK = 1000
+PUBLISH_INFLIGHT = 1000
+KEYS = (
+    "ingest_events_per_s",
+    "ingest_drain_events_per_s",
+    "raw_pipeline_per_s",
+    "raw_pipeline_before_after_per_s",
+    "ingest_ratio",
+    "ingest_drain_ratio",
+    "rest_p50_ms",
+    "rest_p95_ms",
+    "ingest_lost",
+    "raw_lost",
+    "object_events_per_run",
+    "events_per_run",
+    "store_events",
+    "rest_requests",
+    "database",
+    "http_server",
+    "ingest_side",
+    "raw_side",
+    "quick",
+)
+"""The keys of the JSON object this bench prints."""
+INGEST_SIDE = (
+    "another process publishes the fixes (paho, QoS 1); the back end receives them through the bus (validated), "
+    "batches them, builds each fix's document and the lifecycle's object events, allocates sequence numbers, "
+    "upserts the events, inserts the fixes and publishes each object event (QoS 1) after storing it"
+)
+RAW_SIDE = (
+    "the same documents, upserts and object-event payloads built beforehand by the back end's own builders, "
+    "a batch of the back end's batch size at a time: one find_one_and_update for the sequence numbers, "
+    f"bulk_write of the upserts (ordered=False), insert_many of the fixes (ordered=False), QoS 1 publish ({SIDE}) "
+    "of each object event; every publication's acknowledgement is waited for; no MQTT receive"
+)
 
 
 def event(i: int, rnd: random.Random) -> LocalizedObject:
@@ -89,69 +134,19 @@ def documents(messages: list[LocalizedObject], first_seq: int) -> list[dict[str,
     return [message_doc(m, key=m.capture_time, seq=first_seq + k, stored_at=now) for k, m in enumerate(messages)]
 
 
-@contextmanager
-def process(command: list[str], ready: Any, workdir: Path, name: str) -> Iterator[None]:
-    """A child server, waited for until ``ready()``, stopped afterwards."""
-    log = (workdir / f"{name}.log").open("wb")
-    child = subprocess.Popen(command, stdout=log, stderr=subprocess.STDOUT, start_new_session=True)
-    try:
-        deadline = time.monotonic() + 30
-        while not ready():
-            if child.poll() is not None or time.monotonic() > deadline:
-                raise RuntimeError(f"{name} did not start; see {workdir / (name + '.log')}")
-            time.sleep(0.1)
-        yield
-    finally:
-        child.terminate()
-        try:
-            child.wait(10)
-        except subprocess.TimeoutExpired:
-            child.kill()
-        log.close()
-
-
-@contextmanager
-def servers(workdir: Path) -> Iterator[tuple[str, str, str]]:
-    """(mqtt url, mongo uri, database server name): our own broker, and nx-27017 unless MONGO_URI is set."""
-    binary = find_mosquitto()
-    if binary is None:
-        raise SystemExit("mosquitto is not installed (apt-get install mosquitto)")
-    mqtt_port = free_port()
-    conf = workdir / "mosquitto.conf"
-    text = render(
-        DEVELOPMENT_CONF.read_text(), ports={1883: mqtt_port}, host=LOOPBACK, values={"max_queued_messages": "0"}
-    )
-    conf.write_text(text)
-    with process([binary, "-c", str(conf)], lambda: port_open(LOOPBACK, mqtt_port), workdir, "mosquitto"):
-        external = os.environ.get("MONGO_URI")
-        if external:
-            yield f"mqtt://{LOOPBACK}:{mqtt_port}", external, "mongodb (MONGO_URI)"
-            return
-        mongo_port = free_port()
-        uri = f"mongodb://{LOOPBACK}:{mongo_port}"
-        command = nx_command(find_nx(), mongo_port, workdir / "nx")
-        with process(command, lambda: mongo_ping(uri), workdir, "nx-27017"):
-            yield f"mqtt://{LOOPBACK}:{mqtt_port}", uri, "nx-27017"
-
-
 def publish_main(url: str, seed: int, count: int, offset: int) -> None:
     """Child process: publish ``count`` events with QoS 1 as fast as the broker takes them."""
     rnd = random.Random(seed)
     events = [event(offset + i, rnd) for i in range(count)]
     payloads = [(topics.localized(e.asset, e.camera), e.to_json()) for e in events]
-    client = mqtt.Client(CallbackAPIVersion.VERSION2, client_id=f"bench-pub-{os.getpid()}", protocol=mqtt.MQTTv5)
-    client.max_inflight_messages_set(1000)
-    client.max_queued_messages_set(0)
     host, port = url.removeprefix("mqtt://").split(":")
-    client.connect(host, int(port))
-    client.loop_start()
+    client = raw_client(host, int(port), f"bench-pub-{os.getpid()}", PUBLISH_INFLIGHT)
     print("ready", flush=True)
     sys.stdin.readline()
     infos = [client.publish(topic, payload, qos=1) for topic, payload in payloads]
     for info in infos:
         info.wait_for_publish(120)
-    client.disconnect()
-    client.loop_stop()
+    close(client)
 
 
 def publish(url: str, seed: int, count: int, offset: int) -> subprocess.Popen[str]:
@@ -199,19 +194,81 @@ def wait_stored(backend: Backend, target: float, timeout_s: float = 300) -> floa
     return time.perf_counter()
 
 
-def raw_insert_rate(uri: str, docs: list[dict[str, Any]]) -> float:
-    """insert_many of the ingest's own documents into a collection with the same indexes."""
+@dataclass
+class RawBatch:
+    """What the ingest writes and publishes for one batch of fixes."""
+
+    docs: list[dict[str, Any]]
+    updates: dict[str, list[UpdateOne]]
+    publications: list[tuple[str, bytes]]
+    event_ids: list[str]
+
+
+def lifecycle_settings(settings: BackendSettings) -> LifecycleSettings:
+    """The lifecycle the back end runs with these settings."""
+    return LifecycleSettings(
+        end_after_s=settings.event_end_after_s,
+        update_interval_s=settings.event_update_interval_s,
+        trajectory_interval_s=settings.event_trajectory_interval_s,
+        trajectory_max=settings.event_trajectory_max,
+    )
+
+
+def raw_batches(messages: list[LocalizedObject], settings: BackendSettings) -> list[RawBatch]:
+    """The ingest's writes and publications for these fixes, built with its own builders and lifecycle."""
+    lifecycle = Lifecycle(lifecycle_settings(settings), lambda: [])
+    out = []
+    for k in range(0, len(messages), settings.ingest_batch_max):
+        now = utc_now()
+        writes = Writes()
+        for message in messages[k : k + settings.ingest_batch_max]:
+            lifecycle.observe(message)
+            writes.extend(event_store.localized_writes(message, now))
+        outcome = lifecycle.take()
+        writes.extend(lifecycle_writes(outcome, now))
+        lifecycle.committed(outcome)
+        updates: dict[str, list[UpdateOne]] = defaultdict(list)
+        for collection, op in writes.updates:
+            updates[collection].append(op)
+        publications = [(topics.object_events(e.asset, e.camera), e.to_json()) for e in outcome.published]
+        docs = [doc for _, doc in writes.streamed]
+        out.append(RawBatch(docs, dict(updates), publications, list(outcome.stored)))
+    return out
+
+
+def raw_pipeline_rate(uri: str, mqtt_url: str, batches: list[RawBatch]) -> tuple[float, int]:
+    """Fixes/s of the bare engines doing the ingest's writes and publications; and what they lost."""
     client: MongoClient[dict[str, Any]] = MongoClient(uri, tz_aware=True)
+    client.drop_database("bench_raw")
     db = client["bench_raw"]
-    db.drop_collection("localized")
     ensure_schema(db)
+    host, port = mqtt_url.removeprefix("mqtt://").split(":")
+    publisher = raw_client(host, int(port), f"bench-raw-{os.getpid()}", PUBLISH_INFLIGHT)
+    infos = []
+    fixes = sum(len(b.docs) for b in batches)
     started = time.perf_counter()
-    for k in range(0, len(docs), INSERT_CHUNK):
-        db["localized"].insert_many(docs[k : k + INSERT_CHUNK], ordered=False)
+    for batch in batches:
+        counter = db[COUNTERS].find_one_and_update(
+            {"_id": STREAM}, {"$inc": {"value": len(batch.docs)}}, upsert=True, return_document=ReturnDocument.AFTER
+        )
+        first = int(counter["value"]) - len(batch.docs) + 1
+        for offset, doc in enumerate(batch.docs):
+            doc["seq"] = first + offset
+        for collection, ops in batch.updates.items():
+            db[collection].bulk_write(ops, ordered=False)
+        db[event_store.LOCALIZED].insert_many(batch.docs, ordered=False)
+        infos += [publisher.publish(topic, payload, qos=1) for topic, payload in batch.publications]
+    for info in infos:
+        info.wait_for_publish(60)
     elapsed = time.perf_counter() - started
+    events = len({event_id for b in batches for event_id in b.event_ids})
+    lost = sum(not info.is_published() for info in infos)
+    lost += fixes - db[event_store.LOCALIZED].count_documents({})
+    lost += events - db[OBJECT_EVENTS].count_documents({})
+    close(publisher)
     client.drop_database("bench_raw")
     client.close()
-    return len(docs) / elapsed
+    return fixes / elapsed, lost
 
 
 def measure_live(backend: Backend, url: str, count: int) -> float:
@@ -287,6 +344,15 @@ def login(base: str) -> str:
     return token
 
 
+def stored_counts(uri: str, database: str) -> tuple[int, int]:
+    """(fixes, object events) in the back end's store."""
+    client: MongoClient[dict[str, Any]] = MongoClient(uri)
+    db = client[database]
+    counts = db[event_store.LOCALIZED].count_documents({}), db[OBJECT_EVENTS].count_documents({})
+    client.close()
+    return counts
+
+
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--events", type=int, default=20_000, help="events per ingest run")
@@ -295,7 +361,10 @@ def main() -> int:
     parser.add_argument("--publish", help=argparse.SUPPRESS)
     parser.add_argument("--seed", type=int, default=0, help=argparse.SUPPRESS)
     parser.add_argument("--offset", type=int, default=0, help=argparse.SUPPRESS)
+    parser.add_argument("--quick", action="store_true", help="1,000 events, a store of 5,000, 20 requests")
     args = parser.parse_args()
+    if args.quick:
+        args.events, args.store, args.requests = 1000, 5000, 20
     if args.publish:
         publish_main(args.publish, args.seed, args.events, args.offset)
         return 0
@@ -313,16 +382,18 @@ def main() -> int:
         client.drop_database("bench_ingest")
         client.close()
         rnd = random.Random(9)
-        raw_docs = documents([event(i, rnd) for i in range(args.events)], 1)
-        raw_before = raw_insert_rate(uri, raw_docs)
+        batches = raw_batches([event(i, rnd) for i in range(args.events)], settings)
+        raw_before, lost_before = raw_pipeline_rate(uri, mqtt_url, batches)
         backend = Backend(settings, BusSettings(url=mqtt_url)).start()
         if not backend.bus.wait_connected(10):
             raise RuntimeError("back end did not connect to the broker")
         live_rate = measure_live(backend, mqtt_url, args.events)
         backend.stop()
         drain_rate = measure_drain(settings, mqtt_url, args.events)
-        raw_after = raw_insert_rate(uri, raw_docs)
-        raw = (raw_before + raw_after) / 2  # the machine's load drifts: compare with raw inserts on both sides
+        raw_after, lost_after = raw_pipeline_rate(uri, mqtt_url, batches)
+        raw = (raw_before + raw_after) / 2  # the machine's load drifts: compare with raw runs on both sides
+        fixes, object_events = stored_counts(uri, "bench_ingest")
+        ingest_lost = 2 * args.events - fixes + 2 * args.events - object_events
         total = fill(uri, "bench_ingest", args.store)
         backend = Backend(settings, BusSettings(url=mqtt_url)).start()
         server_http = HttpServer(backend.app, settings).start()
@@ -333,17 +404,23 @@ def main() -> int:
     result = {
         "ingest_events_per_s": round(live_rate, 1),
         "ingest_drain_events_per_s": round(drain_rate, 1),
-        "raw_insert_per_s": round(raw, 1),
-        "raw_insert_before_after_per_s": [round(raw_before, 1), round(raw_after, 1)],
+        "raw_pipeline_per_s": round(raw, 1),
+        "raw_pipeline_before_after_per_s": [round(raw_before, 1), round(raw_after, 1)],
         "ingest_ratio": round(live_rate / raw, 3),
         "ingest_drain_ratio": round(drain_rate / raw, 3),
         "rest_p50_ms": round(p50, 2),
         "rest_p95_ms": round(p95, 2),
+        "ingest_lost": ingest_lost,
+        "raw_lost": lost_before + lost_after,
+        "object_events_per_run": sum(len(b.event_ids) for b in batches),
         "events_per_run": args.events,
         "store_events": total,
         "rest_requests": args.requests,
         "database": server,
         "http_server": settings.server,
+        "ingest_side": INGEST_SIDE,
+        "raw_side": RAW_SIDE,
+        "quick": args.quick,
     }
     print(json.dumps(result))
     return 0

@@ -1,44 +1,70 @@
 """Benchmark the bus library against raw paho-mqtt on the same broker, in the same run.
 
 Prints one JSON object: publish->receive throughput (1 KiB payloads, QoS 1) and one-way latency
-p50/p99 for the bus and for raw paho, with their ratios. Starts its own Mosquitto on a free port.
+p50/p99 for the bus and for raw paho, with their ratios. Both sides use the same socket options
+(TCP_NODELAY), the same in-flight window and Receive Maximum, the same payload bytes; a message that
+does not arrive counts as lost on either side (``lost``, ``paho_lost``, ``bus_lost``), never as delivered.
+``paho_side`` and ``bus_side`` say what each side did. Starts its own Mosquitto on a free port.
+
+Run: .venv/bin/python -m bench.bus [--quick]
 """
 
 from __future__ import annotations
 
+import argparse
 import json
 import statistics
 import threading
 import time
 from collections.abc import Callable
+from dataclasses import dataclass, field
+from typing import Any
 
-import paho.mqtt.client as mqtt
-from paho.mqtt.enums import CallbackAPIVersion
-
-from bench.servers import local_mosquitto
+from bench.support.paho import SIDE, close, raw_client
+from bench.support.servers import local_mosquitto
 from shared.bus import Bus, BusSettings, Delivery
 from shared.contracts import topics
 from shared.contracts.examples import EXAMPLES
 from shared.contracts.topics import TopicKind
 
-N_THROUGHPUT = 20_000
-N_LATENCY = 2_000
+KEYS = (
+    "payload_bytes",
+    "messages",
+    "latency_probes",
+    "bus_msgs_per_s",
+    "paho_msgs_per_s",
+    "throughput_ratio",
+    "bus_p50_ms",
+    "bus_p99_ms",
+    "paho_p50_ms",
+    "paho_p99_ms",
+    "added_p99_ms",
+    "bus_lost",
+    "paho_lost",
+    "lost",
+    "bus_side",
+    "paho_side",
+    "quick",
+)
+"""The keys of the JSON object this bench prints."""
 INFLIGHT = 200
 TOPIC = topics.detections("bench", "cam")
+PROBE_TIMEOUT_S = 5.0
+PAHO_SIDE = (
+    f"{SIDE}, in-flight window and Receive Maximum 200, QoS 1 publish of pre-encoded bytes; "
+    "the subscriber counts each message (paho acknowledges it)"
+)
+BUS_SIDE = (
+    "shared.bus: the publisher serializes and validates each model, the subscriber validates it and "
+    "acknowledges it after its handler ran (worker thread); TCP_NODELAY, clean start, Receive Maximum 200"
+)
 
 
-def _message_of_about_1kib() -> object:
-    example = EXAMPLES[TopicKind.DETECTIONS]
-    detections = list(example.detections) * 3  # type: ignore[attr-defined]
-    message = example.model_copy(
-        update={
-            "detections": detections,
-            "frame": example.frame.model_copy(  # type: ignore[attr-defined]
-                update={"asset": "bench", "camera": "cam"}
-            ),
-        }
-    )
-    return message
+def _message_of_about_1kib() -> Any:
+    example: Any = EXAMPLES[TopicKind.DETECTIONS]
+    detections = list(example.detections) * 3
+    frame = example.frame.model_copy(update={"asset": "bench", "camera": "cam"})
+    return example.model_copy(update={"detections": detections, "frame": frame})
 
 
 def _percentile(values: list[float], q: float) -> float:
@@ -46,108 +72,108 @@ def _percentile(values: list[float], q: float) -> float:
     return ordered[min(len(ordered) - 1, round(q / 100 * (len(ordered) - 1)))]
 
 
-def _raw_client(port: int, name: str, on_message: Callable[..., None] | None = None) -> mqtt.Client:
-    client = mqtt.Client(callback_api_version=CallbackAPIVersion.VERSION2, client_id=name, protocol=mqtt.MQTTv5)
-    client.max_inflight_messages_set(INFLIGHT)
-    client.max_queued_messages_set(0)
-    ready = threading.Event()
-    client.on_connect = lambda *_a: ready.set()
-    if on_message is not None:
-        client.on_message = on_message
-    client.connect("127.0.0.1", port)
-    client.loop_start()
-    if not ready.wait(10):
-        raise RuntimeError("raw paho client did not connect")
-    return client
+@dataclass
+class Counter:
+    """Arrivals on the subscriber's side: how many, when the last came, and a wake-up at a target count."""
+
+    count: int = 0
+    target: int = 0
+    last: float = 0.0
+    done: threading.Event = field(default_factory=threading.Event)
+
+    def arrived(self) -> None:
+        self.count += 1
+        self.last = time.perf_counter()
+        if self.count >= self.target:
+            self.done.set()
+
+    def expect(self, more: int) -> None:
+        self.done.clear()
+        self.target = self.count + more
+        if self.count >= self.target:
+            self.done.set()
 
 
-def bench_raw(port: int, payload: bytes) -> dict[str, float]:
-    """Throughput and latency with bare paho clients."""
-    count = 0
-    done = threading.Event()
-    arrivals: list[float] = []
-
-    def on_message(_c: object, _u: object, msg: mqtt.MQTTMessage) -> None:
-        nonlocal count
-        count += 1
-        arrivals.append(time.perf_counter())
-        if count >= target:
-            done.set()
-
-    sub = _raw_client(port, "raw-sub", on_message)
-    ok = threading.Event()
-    sub.on_subscribe = lambda *_a: ok.set()
-    sub.subscribe(TOPIC, qos=1)
-    ok.wait(5)
-    pub = _raw_client(port, "raw-pub")
-    target = N_THROUGHPUT
+def _measure(send: Callable[[], None], counter: Counter, messages: int, probes: int) -> dict[str, float]:
+    """Throughput of a burst of ``messages`` and latency of ``probes`` one at a time; a message that never
+    arrives is counted lost, not timed."""
+    counter.expect(messages)
     start = time.perf_counter()
-    for _ in range(N_THROUGHPUT):
-        pub.publish(TOPIC, payload, qos=1)
-    done.wait(120)
-    rate = count / (time.perf_counter() - start)
-    latencies = []
-    for _ in range(N_LATENCY):
-        done.clear()
-        target = count + 1
+    for _ in range(messages):
+        send()
+    counter.done.wait(30 + messages / 500)
+    elapsed = counter.last - start if counter.count else float("inf")
+    received = counter.count
+    latencies: list[float] = []
+    for _ in range(probes):
+        counter.expect(1)
         sent = time.perf_counter()
-        pub.publish(TOPIC, payload, qos=1)
-        done.wait(5)
-        latencies.append((arrivals[-1] - sent) * 1000)
-    pub.loop_stop()
-    sub.loop_stop()
-    return {"msgs_per_s": rate, "p50_ms": statistics.median(latencies), "p99_ms": _percentile(latencies, 99)}
+        send()
+        if counter.done.wait(PROBE_TIMEOUT_S):
+            latencies.append((counter.last - sent) * 1000)
+    lost = messages + probes - counter.count
+    return {
+        "msgs_per_s": received / elapsed,
+        "p50_ms": statistics.median(latencies) if latencies else float("nan"),
+        "p99_ms": _percentile(latencies, 99) if latencies else float("nan"),
+        "lost": lost,
+    }
 
 
-def bench_bus(port: int, message: object) -> dict[str, float]:
+def bench_raw(port: int, payload: bytes, messages: int, probes: int) -> dict[str, float]:
+    """Throughput and latency with bare paho clients."""
+    counter = Counter()
+    sub = raw_client("127.0.0.1", port, "raw-sub", INFLIGHT, lambda *_a: counter.arrived())
+    subscribed = threading.Event()
+    sub.on_subscribe = lambda *_a: subscribed.set()
+    sub.subscribe(TOPIC, qos=1)
+    if not subscribed.wait(5):
+        raise RuntimeError("raw paho subscriber got no SUBACK")
+    pub = raw_client("127.0.0.1", port, "raw-pub", INFLIGHT)
+    try:
+        return _measure(lambda: pub.publish(TOPIC, payload, qos=1), counter, messages, probes)
+    finally:
+        close(pub)
+        close(sub)
+
+
+def bench_bus(port: int, message: Any, messages: int, probes: int) -> dict[str, float]:
     """Throughput and latency through the bus library (validated models on both ends)."""
-    settings = BusSettings(url=f"mqtt://127.0.0.1:{port}", receive_maximum=INFLIGHT)
-    count = 0
-    target = N_THROUGHPUT
-    done = threading.Event()
-    arrivals: list[float] = []
+    settings = BusSettings(url=f"mqtt://127.0.0.1:{port}", receive_maximum=INFLIGHT, tcp_nodelay=True)
+    counter = Counter()
 
     def handler(_d: Delivery) -> None:
-        nonlocal count
-        count += 1
-        arrivals.append(time.perf_counter())
-        if count >= target:
-            done.set()
+        counter.arrived()
 
-    sub = Bus(settings, service="bench", instance="sub")
+    sub = Bus(settings, service="bench", instance="sub", persistent=False)
     sub.subscribe(TOPIC, handler)
-    sub.start().wait_connected(10)
+    sub.start()
     pub = Bus(settings, service="bench", instance="pub", persistent=False).start()
-    pub.wait_connected(10)
+    if not (sub.wait_connected(10) and pub.wait_connected(10)):
+        raise RuntimeError("bus clients did not connect")
     time.sleep(0.2)  # let the SUBACK land before timing
-    start = time.perf_counter()
-    for _ in range(N_THROUGHPUT):
-        pub.publish(TOPIC, message)  # type: ignore[arg-type]
-    done.wait(120)
-    rate = count / (time.perf_counter() - start)
-    latencies = []
-    for _ in range(N_LATENCY):
-        done.clear()
-        target = count + 1
-        sent = time.perf_counter()
-        pub.publish(TOPIC, message)  # type: ignore[arg-type]
-        done.wait(5)
-        latencies.append((arrivals[-1] - sent) * 1000)
-    pub.stop()
-    sub.stop()
-    return {"msgs_per_s": rate, "p50_ms": statistics.median(latencies), "p99_ms": _percentile(latencies, 99)}
+    try:
+        return _measure(lambda: pub.publish(TOPIC, message), counter, messages, probes)
+    finally:
+        pub.stop()
+        sub.stop()
 
 
-def main() -> dict[str, float | int]:
+def main(argv: list[str] | None = None) -> dict[str, Any]:
     """Run both benchmarks on one broker and print the JSON summary."""
+    parser = argparse.ArgumentParser(prog="python -m bench.bus", description=__doc__.splitlines()[0])
+    parser.add_argument("--quick", action="store_true", help="2,000 messages and 100 probes (for the test suite)")
+    args = parser.parse_args(argv)
+    messages, probes = (2_000, 100) if args.quick else (20_000, 2_000)
     message = _message_of_about_1kib()
-    payload = message.to_json()  # type: ignore[attr-defined]
+    payload = message.to_json()
     with local_mosquitto() as port:
-        raw = bench_raw(port, payload)
-        bus = bench_bus(port, message)
-    result: dict[str, float | int] = {
+        raw = bench_raw(port, payload, messages, probes)
+        bus = bench_bus(port, message, messages, probes)
+    result: dict[str, Any] = {
         "payload_bytes": len(payload),
-        "messages": N_THROUGHPUT,
+        "messages": messages,
+        "latency_probes": probes,
         "bus_msgs_per_s": round(bus["msgs_per_s"], 1),
         "paho_msgs_per_s": round(raw["msgs_per_s"], 1),
         "throughput_ratio": round(bus["msgs_per_s"] / raw["msgs_per_s"], 3),
@@ -156,6 +182,12 @@ def main() -> dict[str, float | int]:
         "paho_p50_ms": round(raw["p50_ms"], 3),
         "paho_p99_ms": round(raw["p99_ms"], 3),
         "added_p99_ms": round(bus["p99_ms"] - raw["p99_ms"], 3),
+        "bus_lost": int(bus["lost"]),
+        "paho_lost": int(raw["lost"]),
+        "lost": int(bus["lost"]),
+        "bus_side": BUS_SIDE,
+        "paho_side": PAHO_SIDE,
+        "quick": args.quick,
     }
     print(json.dumps(result))
     return result

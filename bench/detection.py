@@ -9,8 +9,8 @@
 The thermal model gets synthetic grey 640x512 frames; a three-channel model (the RGB model) gets 1280x720 frames
 rendered by the simulated world's survey UAV (``uav1/rgb``, seed 7, one every 3 s of flight).
 
-Run: .venv/bin/python -m bench.detection [--model models/thermal_detector.onnx] [--seconds 10]
-(prints one JSON object on its last line)
+Run: .venv/bin/python -m bench.detection [--model models/thermal_detector.onnx] [--seconds 10] [--quick]
+(prints one JSON object on its last line; ``--quick``: 1 s per side and 4 frames, for the test suite)
 """
 
 from __future__ import annotations
@@ -27,7 +27,7 @@ from pathlib import Path
 import cv2
 import numpy as np
 
-from bench.servers import local_mosquitto
+from bench.support.servers import local_mosquitto
 from services.detection.config import CameraDetection, DetectionSettings
 from services.detection.preprocess import letterbox, to_tensor
 from services.detection.registry import MODELS_DIR
@@ -40,6 +40,29 @@ from shared.contracts.frames import FrameHeader, FrameRef
 logger = logging.getLogger(__name__)
 
 WIDTH, HEIGHT = 640, 512
+KEYS = (
+    "model",
+    "input",
+    "frame",
+    "threads",
+    "bare_fps",
+    "detector_fps",
+    "service_fps",
+    "ratio",
+    "detector_ratio",
+    "frames_published",
+    "detections_received",
+    "bare_side",
+    "service_side",
+    "quick",
+)
+"""The keys of the JSON object this bench prints."""
+BARE_SIDE = "onnxruntime session.run on input tensors letterboxed beforehand, batch 1, same session options"
+SERVICE_SIDE = (
+    "JPEG frames published (QoS 0, paced at 1.25 x the bare rate) to a local Mosquitto; the detection service "
+    "decodes, pre-processes, infers, decodes boxes, applies NMS and publishes Detections, counted on return; "
+    "frames it could not take are dropped by design (frames_published - detections_received, warm-up included)"
+)
 
 
 def simulated_rgb_frames(count: int, seed: int = 7) -> list[np.ndarray]:
@@ -96,8 +119,11 @@ def detector_fps(detector: YoloDetector, frames: Sequence[np.ndarray], seconds: 
     return done / (time.perf_counter() - started)
 
 
-def service_fps(model: Path, frames: Sequence[np.ndarray], seconds: float, rate: float, threads: int | None) -> float:
-    """Detections messages/s coming back from the service while frames are published at ``rate`` frames/s."""
+def service_fps(
+    model: Path, frames: Sequence[np.ndarray], seconds: float, rate: float, threads: int | None
+) -> tuple[float, int, int]:
+    """Detections messages/s coming back from the service while frames are published at ``rate`` frames/s,
+    the frames published and the Detections received (warm-up included)."""
     jpegs = [cv2.imencode(".jpg", f, [cv2.IMWRITE_JPEG_QUALITY, 90])[1].tobytes() for f in frames]
     received: list[float] = []
     lock = threading.Lock()
@@ -148,7 +174,8 @@ def service_fps(model: Path, frames: Sequence[np.ndarray], seconds: float, rate:
             logger.info("service counters: %s", service.stats())
     with lock:
         window = [t for t in received if started + warmup <= t <= started + warmup + seconds]
-    return len(window) / seconds
+        total = len(received)
+    return len(window) / seconds, seq, total
 
 
 def main(argv: list[str] | None = None) -> None:
@@ -159,12 +186,15 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--seconds", type=float, default=10.0)
     parser.add_argument("--frames", type=int, default=32)
     parser.add_argument("--threads", type=int, help="onnxruntime threads (default: all cores)")
+    parser.add_argument("--quick", action="store_true", help="1 s per side, 4 frames (for the test suite)")
     args = parser.parse_args(argv)
+    if args.quick:
+        args.seconds, args.frames = 1.0, 4
     detector = YoloDetector(YoloConfig(model=args.model, threads=args.threads))
     frames = synthetic_frames(args.frames) if detector.model.channels == 1 else simulated_rgb_frames(args.frames)
     bare = bare_fps(detector, frames, args.seconds)
     pipeline = detector_fps(detector, frames, args.seconds)
-    served = service_fps(args.model, frames, args.seconds, 1.25 * bare, args.threads)
+    served, published, returned = service_fps(args.model, frames, args.seconds, 1.25 * bare, args.threads)
     result = {
         "model": args.model.name,
         "input": list(detector.input_size),
@@ -175,6 +205,11 @@ def main(argv: list[str] | None = None) -> None:
         "service_fps": round(served, 2),
         "ratio": round(served / bare, 3),
         "detector_ratio": round(pipeline / bare, 3),
+        "frames_published": published,
+        "detections_received": returned,
+        "bare_side": BARE_SIDE,
+        "service_side": SERVICE_SIDE,
+        "quick": args.quick,
     }
     print(json.dumps(result))
 

@@ -3,7 +3,7 @@
 Starts its own Mosquitto (development config) and nx-27017 (or uses ``MONGO_URI``) and a back end with its
 HTTP server:
 
-    .venv/bin/python bench/events.py [--detections 20000] [--objects 100] [--alerts 50]
+    .venv/bin/python bench/events.py [--detections 20000] [--objects 100] [--alerts 50] [--quick]
 
 ``detections_per_s``: localized fixes of ``--objects`` multi-object tracks (source ``detection`` with the
 track id, as localization sends tracked detections; 5 frames/s each) published with QoS 1 by another client,
@@ -37,7 +37,7 @@ from typing import Any
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
-from bench.backend import servers  # noqa: E402
+from bench.support.servers import servers  # noqa: E402
 from services.backend.config import BackendSettings  # noqa: E402
 from services.backend.lifecycle.engine import Lifecycle, LifecycleSettings  # noqa: E402
 from services.backend.lifecycle.rules import ZoneRule  # noqa: E402
@@ -53,6 +53,22 @@ PASSWORD = "bench-events-admin-7"
 LAT0, LON0 = 37.9400, 23.6400
 RING = [[23.6410, 37.9390], [23.6430, 37.9390], [23.6430, 37.9410], [23.6410, 37.9410], [23.6410, 37.9390]]
 T0 = datetime(2026, 3, 1, 10, 0, 0, tzinfo=UTC)
+KEYS = (
+    "detections_per_s",
+    "engine_detections_per_s",
+    "ingest_only_detections_per_s",
+    "lifecycle_ratio",
+    "object_events",
+    "alert_latency_p50_ms",
+    "alert_latency_p95_ms",
+    "detections",
+    "objects",
+    "alerts",
+    "database",
+    "http_server",
+    "quick",
+)
+"""The keys of the JSON object this bench prints."""
 
 
 def fix(obj: int, frame: int, *, capture: datetime | None = None, lon: float | None = None) -> LocalizedObject:
@@ -177,7 +193,10 @@ def main() -> int:
     parser.add_argument("--detections", type=int, default=20_000, help="localized fixes published")
     parser.add_argument("--objects", type=int, default=100, help="tracks they belong to")
     parser.add_argument("--alerts", type=int, default=50, help="alert latency probes")
+    parser.add_argument("--quick", action="store_true", help="1,000 fixes of 20 tracks, 5 alert probes")
     args = parser.parse_args()
+    if args.quick:
+        args.detections, args.objects, args.alerts = 1000, 20, 5
     logging.basicConfig(level=logging.WARNING)
     per = max(1, args.detections // args.objects)
     messages = [fix(o, f) for f in range(per) for o in range(args.objects)]
@@ -228,6 +247,7 @@ def main() -> int:
         "alerts": len(latencies),
         "database": db,
         "http_server": settings.server,
+        "quick": args.quick,
     }
     print(json.dumps(result))
     return 0

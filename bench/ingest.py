@@ -47,7 +47,7 @@ from aiortc.codecs.base import Decoder  # noqa: E402
 from aiortc.jitterbuffer import JitterFrame  # noqa: E402
 from av.frame import Frame  # noqa: E402
 
-from bench.servers import local_mosquitto  # noqa: E402
+from bench.support.servers import local_mosquitto  # noqa: E402
 from services.ingest.alignment import PoseBuffer  # noqa: E402
 from services.ingest.analysis import AnalysisPublisher, Captured  # noqa: E402
 from services.ingest.assets import CameraConfig, FileSource, LiveConfig  # noqa: E402

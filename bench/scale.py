@@ -46,7 +46,7 @@ if str(ROOT) not in sys.path:  # `python bench/scale.py` (make bench) as well as
     sys.path.insert(0, str(ROOT))
 
 from bench.detection import HEIGHT, WIDTH, bare_fps, synthetic_frames  # noqa: E402
-from bench.servers import local_mosquitto  # noqa: E402
+from bench.support.servers import local_mosquitto  # noqa: E402
 from services.detection.registry import MODELS_DIR  # noqa: E402
 from services.detection.yolo import YoloConfig, YoloDetector  # noqa: E402
 from services.stack.health import AvailabilityWatcher  # noqa: E402

@@ -9,6 +9,7 @@ a simulated detector (true boxes jittered, missed, weakened, plus false alarms) 
 from a swaying UAV and on the simulated world's UAV and mast cameras. Prints one JSON object on its last line.
 
     .venv/bin/python bench/tracking.py [--frames 100] [--width 640 --height 360] [--trackers CSRT,KCF] [--rounds 2]
+    .venv/bin/python bench/tracking.py --quick   (12 frames per tracker, one round, short MOT sequences)
 """
 
 from __future__ import annotations
@@ -53,6 +54,17 @@ _BARE = {
     TrackerKind.MOSSE: _cv2.legacy.TrackerMOSSE_create,
     TrackerKind.TLD: _cv2.legacy.TrackerTLD_create,
 }
+KEYS = (
+    "trackers",
+    "frames_per_round",
+    "method",
+    "frame_size",
+    "jpeg_decode",
+    "mot_simulated_detector",
+    "machine",
+    "quick",
+)
+"""The keys of the JSON object this bench prints."""
 _LEGACY = {TrackerKind.BOOSTING, TrackerKind.MEDIANFLOW, TrackerKind.MOSSE, TrackerKind.TLD}
 
 
@@ -198,7 +210,10 @@ def main() -> None:
     parser.add_argument("--sim-frames", type=int, default=100, help="frames per simulated-world sequence")
     parser.add_argument("--no-sim", action="store_true", help="skip the simulated-world MOT sequences")
     parser.add_argument("--trackers", default=",".join(k.value for k in BUILTIN_KINDS), help="comma-separated")
+    parser.add_argument("--quick", action="store_true", help="12 frames, one round, 10-frame MOT sequences")
     args = parser.parse_args()
+    if args.quick:
+        args.frames, args.rounds, args.sim_frames = 12, 1, 10
     logging.basicConfig(level=logging.WARNING)
     kinds = [parse_kind(name) for name in args.trackers.split(",") if name.strip()]
     jpegs, payloads, box = _sequence(args.frames, args.width, args.height)
@@ -227,11 +242,12 @@ def main() -> None:
         "frame_size": [args.width, args.height],
         "jpeg_decode": "included on both sides",
         "mot_simulated_detector": {
-            "synthetic_crossings": _mot_synthetic(),
+            "synthetic_crossings": _mot_synthetic(1, 20) if args.quick else _mot_synthetic(),
             **({} if args.no_sim else _mot_sim_world(args.sim_frames)),
         },
         "machine": f"{platform.machine()}, {platform.python_implementation()} {platform.python_version()}, "
         f"OpenCV {cv2.__version__}, {cv2.getNumThreads()} OpenCV threads",
+        "quick": args.quick,
     }
     print(json.dumps(report))
 

@@ -9,7 +9,7 @@ wall-clock throughput; ``pairs_per_cpu_s`` divides by the process's CPU time ins
 meaningful when other jobs share the cores (the load average is printed too). Prints one JSON object on
 its last line.
 
-    .venv/bin/python bench/usv_fusion.py [--scenes 12] [--rounds 3] [--obstacles 12:20]
+    .venv/bin/python bench/usv_fusion.py [--scenes 12] [--rounds 3] [--obstacles 12:20] [--quick]
 """
 
 from __future__ import annotations
@@ -35,6 +35,23 @@ logger = logging.getLogger(__name__)
 
 SEED0 = 990_000
 GOAL_PAIRS_PER_S = 40.0
+KEYS = (
+    "pairs_per_s",
+    "mean_ms",
+    "p95_ms",
+    "pairs_per_cpu_s",
+    "cpu_ms_per_pair",
+    "pairs",
+    "reports",
+    "obstacles_per_report",
+    "scene_obstacles",
+    "goal_pairs_per_s",
+    "meets_goal",
+    "paper_fps",
+    "machine",
+    "quick",
+)
+"""The keys of the JSON object this bench prints."""
 
 
 def _messages(scenes: int, obstacles: tuple[int, int]) -> list[list[tuple[str, bytes]]]:
@@ -113,10 +130,14 @@ def main() -> None:
     parser.add_argument("--scenes", type=int, default=12)
     parser.add_argument("--rounds", type=int, default=3)
     parser.add_argument("--obstacles", default="12:20", help="MIN:MAX obstacles per scene")
+    parser.add_argument("--quick", action="store_true", help="2 scenes, 1 round (for the test suite)")
     args = parser.parse_args()
     low, _, high = args.obstacles.partition(":")
     logging.basicConfig(level=logging.WARNING)
-    print(json.dumps(run(args.scenes, args.rounds, (int(low), int(high or low)))))
+    scenes, rounds = (2, 1) if args.quick else (args.scenes, args.rounds)
+    result = run(scenes, rounds, (int(low), int(high or low)))
+    result["quick"] = args.quick
+    print(json.dumps(result))
 
 
 if __name__ == "__main__":

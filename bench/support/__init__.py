@@ -1,0 +1,1 @@
+"""What several benchmarks share: throw-away servers, waiting, the browser."""
