@@ -71,6 +71,26 @@ CASES: dict[str, tuple[TelemetryNoise, Perturb | None]] = {
     "azimuth_offset": (TelemetryNoise(rate_hz=RATE_HZ), _gimbal_yaw(lambda yaw: yaw + 2.0)),
     "azimuth_sign": (TelemetryNoise(rate_hz=RATE_HZ), _gimbal_yaw(lambda yaw: -yaw)),
 }
+GROUNDS = ("dem", "reported")
+KEYS = (
+    *(f"{case}_samples" for case in CASES),
+    *(
+        f"{case}_{ground}_{name}"
+        for case in CASES
+        for ground in GROUNDS
+        for name in (
+            "centre_median_pct",
+            "centre_max_pct",
+            "corner_median_pct",
+            "corner_max_pct",
+            "georeferenced",
+            "self_consistency_median_m",
+        )
+    ),
+    "goal_consistent_centre_median_pct",
+    "quick",
+)
+"""The keys of the JSON object this bench prints."""
 
 
 def write_stream(path: Path, seconds: float, noise: TelemetryNoise, perturb: Perturb | None) -> int:

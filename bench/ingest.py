@@ -14,11 +14,13 @@ Prints one JSON object on its last line:
   capture; headless Chromium plays the WHEP stream, and at each frame's expected display time reads the
   squares back from a canvas (goal p50 < 200 ms on loopback).
 
-Run: ``.venv/bin/python bench/ingest.py`` (about 70 s; needs mosquitto and /usr/bin/chromium).
+Run: ``.venv/bin/python bench/ingest.py [--quick]`` (about 70 s, ``--quick`` about 15 s with short windows; needs
+mosquitto and /usr/bin/chromium).
 """
 
 from __future__ import annotations
 
+import argparse
 import asyncio
 import contextlib
 import http.server
@@ -32,6 +34,7 @@ import tempfile
 import threading
 import time
 from collections.abc import Iterator
+from dataclasses import dataclass
 from datetime import UTC, datetime, timedelta
 from pathlib import Path
 from typing import Any
@@ -64,11 +67,32 @@ logger = logging.getLogger("bench.ingest")
 
 WIDTH, HEIGHT, FPS = 1280, 720, 30.0
 BITRATE_KBPS = LiveConfig().bitrate_kbps
-DECODE_FRAMES = 300
-VIEWER_WINDOW_S = 5.0
-SETTLE_S = 1.5
 VIEWER_COUNTS = (0, 1, 2, 3, 2, 1, 0)
-GLASS_SECONDS = 12.0
+KEYS = (
+    "decode_publish_fps_1280x720",
+    "extra_viewer_cpu_ratio",
+    "glass_to_glass_p50_ms",
+    "decode_publish",
+    "viewers",
+    "glass_to_glass",
+    "live",
+    "cpus",
+    "quick",
+)
+"""The keys of the JSON object this bench prints."""
+
+
+@dataclass(frozen=True)
+class Sizes:
+    """How long each measurement runs."""
+
+    decode_frames: int = 300
+    viewer_window_s: float = 5.0
+    settle_s: float = 1.5
+    glass_s: float = 12.0
+
+
+QUICK = Sizes(decode_frames=30, viewer_window_s=0.5, settle_s=0.5, glass_s=2.0)
 BITS = 32
 SQUARE = 24
 ORIGIN_XY = (16, 16)
@@ -180,7 +204,7 @@ def telemetry(start: datetime, seconds: float) -> list[Telemetry]:
     return out
 
 
-def decode_publish(result: Any, video: str, broker_port: int) -> None:
+def decode_publish(result: Any, video: str, broker_port: int, frames: int) -> None:
     """Child process pinned to one CPU: the service's file source and analysis publisher, every frame."""
     cpu = min(os.sched_getaffinity(0))
     os.sched_setaffinity(0, {cpu})
@@ -190,7 +214,7 @@ def decode_publish(result: Any, video: str, broker_port: int) -> None:
     bus.start()
     bus.wait_connected(5)
     poses = PoseBuffer()
-    poses.extend(telemetry(start, DECODE_FRAMES / FPS + 1))
+    poses.extend(telemetry(start, frames / FPS + 1))
     publisher = AnalysisPublisher(
         asset="bench",
         camera="cam",
@@ -208,7 +232,7 @@ def decode_publish(result: Any, video: str, broker_port: int) -> None:
         grab = source.read()
         publisher.publish(Captured(grab.image, grab.capture_time, 1.0))
     t0, c0 = time.perf_counter(), time.process_time()
-    for _ in range(DECODE_FRAMES):
+    for _ in range(frames):
         grab = source.read()
         publisher.publish(Captured(grab.image, grab.capture_time, 1.0))
     wall, cpu_s = time.perf_counter() - t0, time.process_time() - c0
@@ -216,9 +240,9 @@ def decode_publish(result: Any, video: str, broker_port: int) -> None:
     bus.stop()
     result.put(
         {
-            "fps_per_cpu_second": DECODE_FRAMES / cpu_s,
-            "wall_fps": DECODE_FRAMES / wall,
-            "cpu_ms_per_frame": 1000 * cpu_s / DECODE_FRAMES,
+            "fps_per_cpu_second": frames / cpu_s,
+            "wall_fps": frames / wall,
+            "cpu_ms_per_frame": 1000 * cpu_s / frames,
             "core_share_obtained": cpu_s / wall,
             "published": publisher.stats.published,
             "dropped": publisher.dropped,
@@ -278,7 +302,7 @@ async def open_viewer(http: aiohttp.ClientSession, url: str) -> tuple[Any, str]:
     return pc, str(response.url.with_path(response.headers["Location"]))
 
 
-async def viewer_costs(pid: int, tids: tuple[int, int], url: str) -> dict[str, Any]:
+async def viewer_costs(pid: int, tids: tuple[int, int], url: str, sizes: Sizes) -> dict[str, Any]:
     """Server CPU (cores) in windows with 0, 1, 2, 3, 2, 1, 0 viewers, in total and per thread.
 
     The up-and-down order cancels slow drifts of the shared machine's load; each count's windows are averaged.
@@ -297,13 +321,14 @@ async def viewer_costs(pid: int, tids: tuple[int, int], url: str) -> dict[str, A
                 pc, location = viewers.pop()
                 await http.delete(location)
                 await pc.close()
-            await asyncio.sleep(SETTLE_S)
+            await asyncio.sleep(sizes.settle_s)
             before, frames0 = cpu_split(pid, *tids), CountingDecoder.frames
-            await asyncio.sleep(VIEWER_WINDOW_S)
+            await asyncio.sleep(sizes.viewer_window_s)
             after = cpu_split(pid, *tids)
             sums[n].append((after[0] - before[0], after[1] - before[1], after[2] - before[2]))
-            received[n].append((CountingDecoder.frames - frames0) / VIEWER_WINDOW_S)
-    mean = {n: [statistics.mean(w[i] for w in sums[n]) / VIEWER_WINDOW_S for i in range(3)] for n in sums}
+            received[n].append((CountingDecoder.frames - frames0) / sizes.viewer_window_s)
+    window = sizes.viewer_window_s
+    mean = {n: [statistics.mean(w[i] for w in sums[n]) / window for i in range(3)] for n in sums}
     total = [mean[n][0] for n in range(4)]
     first = total[1] - total[0]
     extra = (total[3] - total[1]) / 2
@@ -392,7 +417,7 @@ def page_server() -> Iterator[str]:
         server.shutdown()
 
 
-def glass_to_glass(origin: str, url: str) -> dict[str, Any]:
+def glass_to_glass(origin: str, url: str, seconds: float) -> dict[str, Any]:
     """Play the stream in headless Chromium and collect the latency of each displayed frame."""
     from playwright.sync_api import sync_playwright
 
@@ -405,7 +430,7 @@ def glass_to_glass(origin: str, url: str) -> dict[str, Any]:
         page.wait_for_function("window.latencies.length > 0", timeout=20_000)
         first_frame_s = time.monotonic() - t0
         page.evaluate("window.latencies = []; window.displayed = []; window.misreads = 0")
-        time.sleep(GLASS_SECONDS)
+        time.sleep(seconds)
         latencies = page.evaluate("window.latencies")
         displayed = page.evaluate("window.displayed")
         misreads = page.evaluate("window.misreads")
@@ -424,7 +449,7 @@ def glass_to_glass(origin: str, url: str) -> dict[str, Any]:
 # --- main ------------------------------------------------------------------------------------------
 
 
-def measure_live(ctx: Any, origin: str, bitrate_kbps: int, *, glass: bool) -> dict[str, Any]:
+def measure_live(ctx: Any, origin: str, bitrate_kbps: int, sizes: Sizes, *, glass: bool) -> dict[str, Any]:
     """Start a camera server at this bit rate; measure viewer costs (and glass to glass) against it."""
     ports: Any = ctx.Queue()
     server = ctx.Process(target=serve_camera, args=(ports, origin, bitrate_kbps), daemon=True)
@@ -432,17 +457,21 @@ def measure_live(ctx: Any, origin: str, bitrate_kbps: int, *, glass: bool) -> di
     try:
         port, encoder_tid, loop_tid = ports.get(timeout=60)
         url = f"http://127.0.0.1:{port}/whep/bench/cam"
-        out = asyncio.run(viewer_costs(server.pid or 0, (encoder_tid, loop_tid), url))
+        out = asyncio.run(viewer_costs(server.pid or 0, (encoder_tid, loop_tid), url, sizes))
         if glass:
-            out["glass"] = glass_to_glass(origin, url)
+            out["glass"] = glass_to_glass(origin, url, sizes.glass_s)
     finally:
         server.terminate()
         server.join(10)
     return out
 
 
-def main() -> int:
+def main(argv: list[str] | None = None) -> int:
     """Run the three measurements and print the JSON."""
+    parser = argparse.ArgumentParser(prog="python bench/ingest.py", description=__doc__.splitlines()[0])
+    parser.add_argument("--quick", action="store_true", help="30 frames, 0.5 s viewer windows, 2 s in Chromium")
+    args = parser.parse_args(argv)
+    sizes = QUICK if args.quick else Sizes()
     logging.basicConfig(level=logging.WARNING)
     ctx = mp.get_context("spawn")
     with tempfile.TemporaryDirectory() as tmp:
@@ -450,13 +479,13 @@ def main() -> int:
         write_test_video(video)
         out: Any = ctx.Queue()
         with local_mosquitto() as broker_port:
-            child = ctx.Process(target=decode_publish, args=(out, str(video), broker_port))
+            child = ctx.Process(target=decode_publish, args=(out, str(video), broker_port, sizes.decode_frames))
             child.start()
             decode = out.get(timeout=300)
             child.join(30)
 
     with page_server() as origin:
-        viewers = measure_live(ctx, origin, BITRATE_KBPS, glass=True)
+        viewers = measure_live(ctx, origin, BITRATE_KBPS, sizes, glass=True)
     glass = viewers.pop("glass")
 
     result = {
@@ -474,6 +503,7 @@ def main() -> int:
             "bitrate_kbps": BITRATE_KBPS,
         },
         "cpus": os.cpu_count(),
+        "quick": args.quick,
     }
     print(json.dumps(result))
     return 0

@@ -29,6 +29,7 @@ from pathlib import Path
 
 import numpy as np
 
+from bench.support.servers import dev_mosquitto
 from services.localization.config import (
     AnchorPoint,
     AnchorSettings,
@@ -69,7 +70,6 @@ from shared.geometry.projection import CameraPose, world_to_pixel
 from shared.geometry.rotation import Attitude
 from shared.geometry.surface import EllipsoidHeight, HeightGrid
 from shared.geometry.uncertainty import ErrorModel, localize
-from tests.fixtures.mosquitto import start_dev_broker
 
 logger = logging.getLogger(__name__)
 
@@ -77,6 +77,56 @@ BATCH = 100_000
 UNCERTAINTY_BATCH = 10_000
 REPEATS = 7
 LAT0, LON0, H_GROUND = 59.91, 10.75, 40.0
+KEYS = (
+    "fixes_per_s",
+    "fixes_per_s_median",
+    "fixes_valid_fraction",
+    "fixes_with_uncertainty_per_s",
+    "dem_fixes_per_s",
+    "event_latency_ms",
+    "event_latency_p90_ms",
+    "event_latency_max_ms",
+    "event_latency_events",
+    "sim_round_trip_max_error_m",
+    "sim_round_trip_fixes",
+    "sim_anchor_centroid_person_median_m",
+    "sim_anchor_centroid_person_p90_m",
+    "sim_anchor_centroid_vehicle_median_m",
+    "sim_anchor_centroid_vehicle_p90_m",
+    "sim_anchor_bottom_person_median_m",
+    "sim_anchor_bottom_person_p90_m",
+    "sim_anchor_bottom_vehicle_median_m",
+    "sim_anchor_bottom_vehicle_p90_m",
+    "sim_anchor_contact_person_median_m",
+    "sim_anchor_contact_person_p90_m",
+    "sim_anchor_contact_vehicle_median_m",
+    "sim_anchor_contact_vehicle_p90_m",
+    "sim_noise_median_error_m",
+    "sim_noise_ce90_coverage",
+    "sim_noise_mean_ce90_m",
+    "sim_noise_fixes",
+    "sim_noise_all_median_error_m",
+    "sim_noise_all_ce90_coverage",
+    "sim_noise_all_fixes",
+    "sim_noise_frames",
+    *(
+        f"{prefix}_{name}"
+        for prefix in ("sim_motion", "sim_motion_white")
+        for name in (
+            "samples",
+            "published_share",
+            "steady_share",
+            *(
+                f"{way}_{steady}{what}"
+                for way in ("kalman", "differenced")
+                for steady in ("", "steady_")
+                for what in ("speed_rms_mps", "heading_rms_deg")
+            ),
+        )
+    ),
+    "quick",
+)
+"""The keys of the JSON object this bench prints (all groups)."""
 
 
 def _scene() -> tuple[CameraPose, Intrinsics, np.ndarray]:
@@ -99,24 +149,24 @@ def _hills() -> HeightGrid:
     return HeightGrid(h.reshape(rows, cols), lat0, lon0, dlat, dlon)
 
 
-def _timings(fn: Callable[[], object]) -> tuple[float, float]:
+def _timings(fn: Callable[[], object], repeats: int) -> tuple[float, float]:
     """(fastest, median) wall time of ``REPEATS`` calls after a warm-up; the fastest is the least disturbed
     by other work on a shared machine."""
     fn()
     times = []
-    for _ in range(REPEATS):
+    for _ in range(repeats):
         t0 = time.perf_counter()
         fn()
         times.append(time.perf_counter() - t0)
     return min(times), statistics.median(times)
 
 
-def measure_fixes_per_s() -> dict[str, float]:
+def measure_fixes_per_s(repeats: int = REPEATS) -> dict[str, float]:
     """Flat ground (constant ellipsoidal height), distortion on, one pose, a batch of 100,000 pixels."""
     pose, intr, pixels = _scene()
     surface = EllipsoidHeight(H_GROUND)
     fix = pixels_to_ground(pose, intr, pixels, surface)
-    fastest, median = _timings(lambda: pixels_to_ground(pose, intr, pixels, surface))
+    fastest, median = _timings(lambda: pixels_to_ground(pose, intr, pixels, surface), repeats)
     return {
         "fixes_per_s": BATCH / fastest,
         "fixes_per_s_median": BATCH / median,
@@ -124,21 +174,21 @@ def measure_fixes_per_s() -> dict[str, float]:
     }
 
 
-def measure_fixes_with_uncertainty_per_s() -> dict[str, float]:
+def measure_fixes_with_uncertainty_per_s(repeats: int = REPEATS) -> dict[str, float]:
     """Fixes with CE90/LE90 and error ellipse (20 extra ray casts each) on flat ground."""
     pose, intr, pixels = _scene()
     px = pixels[:UNCERTAINTY_BATCH]
     surface = EllipsoidHeight(H_GROUND)
     model = ErrorModel(sigma_time_s=0.02, sigma_surface_m=0.5, velocity_ned_mps=(8.0, 3.0, 0.0))
-    fastest, _ = _timings(lambda: localize(pose, intr, px, surface, model))
+    fastest, _ = _timings(lambda: localize(pose, intr, px, surface, model), repeats)
     return {"fixes_with_uncertainty_per_s": UNCERTAINTY_BATCH / fastest}
 
 
-def measure_dem_fixes_per_s() -> dict[str, float]:
+def measure_dem_fixes_per_s(repeats: int = REPEATS) -> dict[str, float]:
     """Height grid (11 m cells, +-10 m hills): march and refine, same batch."""
     pose, intr, pixels = _scene()
     grid = _hills()
-    fastest, _ = _timings(lambda: pixels_to_ground(pose, intr, pixels, grid))
+    fastest, _ = _timings(lambda: pixels_to_ground(pose, intr, pixels, grid), repeats)
     return {"dem_fixes_per_s": BATCH / fastest}
 
 
@@ -226,27 +276,23 @@ def measure_event_latency_ms(n: int = LATENCY_EVENTS) -> dict[str, float]:
     """
     with tempfile.TemporaryDirectory() as tmp:
         work = Path(tmp)
-        broker = start_dev_broker(work / "broker")
-        try:
-            with _running_service(broker.url, work) as proc:
-                arrivals = _Arrivals()
-                bus = Bus(BusSettings(url=broker.url), service="bench", instance="latency", persistent=False)
-                bus.subscribe(topics.Filters.LOCALIZED, arrivals)
-                with bus:
-                    if not bus.wait_connected(10.0):
-                        raise RuntimeError("bench client could not connect to the broker")
-                    _warm_up(bus, arrivals, proc, work)
-                    latencies = []
-                    for i in range(n):
-                        message = _latency_detections(i + 1)
-                        sent = time.perf_counter()
-                        bus.publish(topics.detections("uav1", "rgb"), message)
-                        got = arrivals.wait(output_id(message.id, 0), EVENT_TIMEOUT_S)
-                        if got is None:
-                            raise RuntimeError(f"event {i} got no localized object in {EVENT_TIMEOUT_S} s")
-                        latencies.append((got - sent) * 1000.0)
-        finally:
-            broker.server.stop()
+        with dev_mosquitto(work) as url, _running_service(url, work) as proc:
+            arrivals = _Arrivals()
+            bus = Bus(BusSettings(url=url), service="bench", instance="latency", persistent=False)
+            bus.subscribe(topics.Filters.LOCALIZED, arrivals)
+            with bus:
+                if not bus.wait_connected(10.0):
+                    raise RuntimeError("bench client could not connect to the broker")
+                _warm_up(bus, arrivals, proc, work)
+                latencies = []
+                for i in range(n):
+                    message = _latency_detections(i + 1)
+                    sent = time.perf_counter()
+                    bus.publish(topics.detections("uav1", "rgb"), message)
+                    got = arrivals.wait(output_id(message.id, 0), EVENT_TIMEOUT_S)
+                    if got is None:
+                        raise RuntimeError(f"event {i} got no localized object in {EVENT_TIMEOUT_S} s")
+                    latencies.append((got - sent) * 1000.0)
     arr = np.array(latencies)
     return {
         "event_latency_ms": float(np.percentile(arr, 50)),
@@ -642,7 +688,8 @@ def _angle_diff(a: float, b: float) -> float:
     return (a - b + 180.0) % 360.0 - 180.0
 
 
-GROUPS: dict[str, tuple[Callable[[], dict[str, float]], ...]] = {
+Measure = Callable[[], dict[str, float]]
+GROUPS: dict[str, tuple[Measure, ...]] = {
     "rates": (measure_fixes_per_s, measure_fixes_with_uncertainty_per_s, measure_dem_fixes_per_s),
     "latency": (measure_event_latency_ms,),
     "sim": (
@@ -653,20 +700,38 @@ GROUPS: dict[str, tuple[Callable[[], dict[str, float]], ...]] = {
         measure_sim_motion_white,
     ),
 }
+QUICK_GROUPS: dict[str, tuple[Measure, ...]] = {
+    "rates": (
+        lambda: measure_fixes_per_s(1),
+        lambda: measure_fixes_with_uncertainty_per_s(1),
+        lambda: measure_dem_fixes_per_s(1),
+    ),
+    "latency": (lambda: measure_event_latency_ms(5),),
+    "sim": (
+        lambda: measure_sim_round_trip(4),
+        lambda: measure_sim_anchor_error(6),
+        lambda: measure_sim_noise(30),
+        lambda: measure_sim_motion(8.0),
+        lambda: measure_sim_motion_white(8.0),
+    ),
+}
+"""The same measurements on small sizes (for the test suite: that the bench runs, not its figures)."""
 
 
 def main(argv: list[str] | None = None) -> None:
     """Run the chosen measurements (all by default) and print them as one JSON object."""
     parser = argparse.ArgumentParser(prog="python -m bench.localization", description=__doc__.splitlines()[0])
     parser.add_argument("--only", nargs="+", choices=sorted(GROUPS), default=list(GROUPS), help="measurement groups")
+    parser.add_argument("--quick", action="store_true", help="one repeat, 5 events, short simulated flights")
     args = parser.parse_args(argv)
+    groups = QUICK_GROUPS if args.quick else GROUPS
     result: dict[str, float] = {}
     for group in args.only:
-        for measure in GROUPS[group]:
+        for k, measure in enumerate(groups[group]):
             started = time.perf_counter()
             result.update(measure())
-            logger.info("%s took %.1f s", measure.__name__, time.perf_counter() - started)
-    print(json.dumps({k: round(v, 4) for k, v in result.items()}))
+            logger.info("%s took %.1f s", GROUPS[group][k].__name__, time.perf_counter() - started)
+    print(json.dumps({**{k: round(v, 4) for k, v in result.items()}, "quick": args.quick}))
 
 
 if __name__ == "__main__":

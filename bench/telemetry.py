@@ -19,7 +19,7 @@ shared machine). Baselines doing the same reading with the library alone, in the
 ``ulog_vs_pyulog`` (pyulog parsing the same topics): our time over theirs (below 1: faster than the bare library).
 
 Run: .venv/bin/python -m bench.telemetry            (about 2 minutes)
-     .venv/bin/python -m bench.telemetry --quick    (5 minutes of flight per format, about 15 s)
+     .venv/bin/python -m bench.telemetry --quick    (1 minute of flight per format, a few seconds)
 """
 
 from __future__ import annotations
@@ -72,7 +72,7 @@ logger = logging.getLogger("bench.telemetry")
 
 T0 = datetime(2025, 5, 14, 9, 0, tzinfo=UTC)
 HOUR_S = 3600.0
-QUICK_S = 300.0
+QUICK_S = 60.0
 BASELINE_S = 300.0
 """DFReader's per-message reading takes minutes for an hour: its baseline reads this much of the flight."""
 LEAP_S = 18
@@ -261,6 +261,16 @@ def _pyulog(path: Path) -> int:
     return sum(len(d.data["timestamp"]) for d in log.data_list if d.name == "vehicle_global_position")
 
 
+BASELINES = {"tlog": "tlog_vs_mavutil", "ulog": "ulog_vs_pyulog", "dataflash": "dataflash_vs_dfreader"}
+KEYS = (
+    "flight_s",
+    *(f"{fmt}_{name}" for fmt in WRITERS for name in ("samples", "file_mb", "samples_per_s", "hour_s", "hour_cpu_s")),
+    *BASELINES.values(),
+    "quick",
+)
+"""The keys of the JSON object this bench prints (every format measured)."""
+
+
 def measure(folder: Path, seconds: float, formats: list[str]) -> dict[str, float | int]:
     """Write and read one file per format; the figures of the module docstring."""
     out: dict[str, float | int] = {"flight_s": seconds}
@@ -277,10 +287,10 @@ def measure(folder: Path, seconds: float, formats: list[str]) -> dict[str, float
         logger.info("%s: %d samples, %.2f s wall, %.2f s CPU", fmt, count, wall, cpu)
         if fmt == "tlog":
             _, base_wall, _ = _timed(lambda p=path: _mavutil(p))  # type: ignore[misc]
-            out["tlog_vs_mavutil"] = round(wall / base_wall, 3)
+            out[BASELINES[fmt]] = round(wall / base_wall, 3)
         elif fmt == "ulog":
             _, base_wall, _ = _timed(lambda p=path: _pyulog(p))  # type: ignore[misc]
-            out["ulog_vs_pyulog"] = round(wall / base_wall, 3)
+            out[BASELINES[fmt]] = round(wall / base_wall, 3)
         elif fmt == "dataflash":
             short = folder / "baseline.bin"
             part = min(seconds, BASELINE_S)
@@ -289,7 +299,7 @@ def measure(folder: Path, seconds: float, formats: list[str]) -> dict[str, float
             n_base, base_wall, _ = _timed(lambda p=short: _dfreader(p))  # type: ignore[misc]
             if n_ours != n_base:
                 raise RuntimeError(f"DataFlash: {n_ours} samples read, DFReader counts {n_base} GPS messages")
-            out["dataflash_vs_dfreader"] = round(ours_wall / base_wall, 3)
+            out[BASELINES[fmt]] = round(ours_wall / base_wall, 3)
     return out
 
 

@@ -65,9 +65,8 @@ def process(command: list[str], ready: Callable[[], bool], workdir: Path, name: 
 
 
 @contextlib.contextmanager
-def servers(workdir: Path) -> Iterator[tuple[str, str, str]]:
-    """(mqtt url, mongo uri, database server name): Mosquitto with the development config and an unlimited
-    queue, and nx-27017 unless ``MONGO_URI`` is set."""
+def dev_mosquitto(workdir: Path) -> Iterator[str]:
+    """Mosquitto with broker/'s development config (anonymous) and an unlimited queue; yields its URL."""
     binary = find_mosquitto()
     if binary is None:
         raise SystemExit("mosquitto is not installed (apt-get install mosquitto)")
@@ -78,12 +77,20 @@ def servers(workdir: Path) -> Iterator[tuple[str, str, str]]:
     )
     conf.write_text(text)
     with process([binary, "-c", str(conf)], lambda: port_open(LOOPBACK, mqtt_port), workdir, "mosquitto"):
+        yield f"mqtt://{LOOPBACK}:{mqtt_port}"
+
+
+@contextlib.contextmanager
+def servers(workdir: Path) -> Iterator[tuple[str, str, str]]:
+    """(mqtt url, mongo uri, database server name): :func:`dev_mosquitto`, and nx-27017 unless ``MONGO_URI``
+    is set."""
+    with dev_mosquitto(workdir) as mqtt_url:
         external = os.environ.get("MONGO_URI")
         if external:
-            yield f"mqtt://{LOOPBACK}:{mqtt_port}", external, "mongodb (MONGO_URI)"
+            yield mqtt_url, external, "mongodb (MONGO_URI)"
             return
         mongo_port = free_port()
         uri = f"mongodb://{LOOPBACK}:{mongo_port}"
         command = nx_command(find_nx(), mongo_port, workdir / "nx")
         with process(command, lambda: mongo_ping(uri), workdir, "nx-27017"):
-            yield f"mqtt://{LOOPBACK}:{mqtt_port}", uri, "nx-27017"
+            yield mqtt_url, uri, "nx-27017"

@@ -1,0 +1,73 @@
+"""Every benchmark in bench/ runs in its quick mode and prints one JSON object with the keys it declares.
+
+The benches are found on disk (every ``bench/*.py`` but the package's ``__init__``; shared helpers live in
+``bench/support/``), so a new one is covered without being listed here. Each declares the keys of its JSON
+object once, as the module constant ``KEYS``; the test runs ``python -m bench.NAME --quick`` in a subprocess
+and compares the last line of its output with them.
+"""
+
+from __future__ import annotations
+
+import importlib
+import json
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parents[2]
+BENCHES = sorted(p.stem for p in (ROOT / "bench").glob("*.py") if p.stem != "__init__")
+QUICK_TIMEOUT_S = 240
+"""Per bench; quick modes take seconds on a quiet machine, this leaves room for a loaded one."""
+
+pytestmark = [pytest.mark.slow, pytest.mark.timeout(QUICK_TIMEOUT_S + 60)]
+
+
+def declared_keys(name: str) -> tuple[str, ...]:
+    """The bench's ``KEYS`` constant."""
+    keys = getattr(importlib.import_module(f"bench.{name}"), "KEYS", None)
+    assert isinstance(keys, tuple) and keys and all(isinstance(k, str) for k in keys), f"bench/{name}.py: no KEYS"
+    assert len(set(keys)) == len(keys), f"bench/{name}.py: KEYS repeats a key"
+    return keys
+
+
+def test_benches_are_found() -> None:
+    """Discovery sees the benches (an empty list would make every other test here vanish)."""
+    assert {"bus", "backend", "e2e"} <= set(BENCHES)
+
+
+@pytest.mark.parametrize("name", BENCHES)
+def test_bench_runs_quick(name: str) -> None:
+    """``python -m bench.NAME --quick`` exits 0 and its only JSON line, the last, has exactly the declared keys."""
+    keys = declared_keys(name)
+    env = {**os.environ, "PYTHONPATH": str(ROOT)}
+    try:
+        done = subprocess.run(
+            [sys.executable, "-m", f"bench.{name}", "--quick"],
+            check=False,
+            cwd=ROOT,
+            env=env,
+            capture_output=True,
+            text=True,
+            timeout=QUICK_TIMEOUT_S,
+        )
+    except subprocess.TimeoutExpired as exc:
+        pytest.fail(f"bench.{name} --quick ran past {QUICK_TIMEOUT_S} s; stderr:\n{exc.stderr}")
+    assert done.returncode == 0, f"bench.{name} --quick exited {done.returncode}:\n{done.stderr[-4000:]}"
+    lines = [line for line in done.stdout.splitlines() if line.strip()]
+    assert lines, f"bench.{name} printed nothing"
+    objects = [k for k, line in enumerate(lines) if _is_json_object(line)]
+    assert objects == [len(lines) - 1], f"bench.{name}: JSON objects on lines {objects} of {len(lines)}"
+    result = json.loads(lines[-1])
+    missing, extra = set(keys) - set(result), set(result) - set(keys)
+    assert not missing and not extra, f"bench.{name}: missing keys {sorted(missing)}, undeclared {sorted(extra)}"
+    assert result["quick"] is True, f"bench.{name} did not run in its quick mode"
+
+
+def _is_json_object(line: str) -> bool:
+    try:
+        return isinstance(json.loads(line), dict)
+    except ValueError:
+        return False
