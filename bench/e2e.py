@@ -1,16 +1,24 @@
-"""Capture-to-browser latency of the workstation: a frame's detections reaching the screen (p50, p95).
+"""Capture to browser on the stack ``make demo`` starts: fixes on the map, boxes over the video, the first frame.
 
-Publishes, at 5 frames/s like the simulated UAV's analysis rate, each frame's Detections and its
-LocalizedObject fixes with capture_time = now, through a real Mosquitto, the back end (ingest, MongoDB
-protocol store, live stream over HTTP) and headless Chromium. An observer the benchmark adds to the page
-(tests/e2e/observe.py) watches the DOM, where each marker, list row and overlay box carries its id and
-capture time, and stamps each change on the next animation frame; the latency is that stamp minus the
-capture time (one machine, one clock). Keys: capture_to_browser_* (the event marker on
-the map), capture_to_list_* (its row in the event list), capture_to_box_* (the detection boxes over the
-video, drawn as they arrive: no video delay in this run). Back-end batching and stream settings are
-the defaults.
+Starts ``python -m services.stack`` with the demo's defaults (only ports, the run folder and the admin password
+differ), logs in to the workstation in headless Chromium as the officer would, and picks the first camera in the
+``#camera-select`` menu (after choosing none, so the video starts from nothing even where the workstation already
+shows a camera). An observer the benchmark adds to the page watches the DOM, where each marker glyph and each box
+the video overlay lists carries its object id and the capture time of what it shows, and stamps each change on the
+next animation frame; a ``requestVideoFrameCallback`` on the video element stamps each presented frame.
 
-Run: .venv/bin/python bench/e2e.py [--frames 100] (needs webui/dist: make webui).
+- ``capture_to_browser_p50_ms`` / ``_p95_ms``: a fix's first marker on the map minus its capture time (the
+  simulated camera's frame time; one machine, one clock), over the fixes captured in the measurement window: the
+  whole chain of the demo (camera, ingest, detection, tracking, localization, back end, live stream, map).
+- ``capture_to_box_p50_ms`` / ``_p95_ms``: the same for the boxes drawn over the video (held back to match the
+  video's own delay, so they include it).
+- ``video_first_frame_ms``: from the camera's selection (the menu's change event) to the first frame the video
+  element presents; ``video_frames`` counts the frames presented in the window.
+- ``fixes_stored`` (from the REST API, captured in the window) beside ``fixes_rendered`` (distinct fixes whose
+  marker was drawn): the map draws each object's newest fix, so it may skip some; none is counted twice.
+
+Run: .venv/bin/python bench/e2e.py [--seconds 60] [--quick] (needs webui/dist: make webui; /usr/bin/chromium).
+Goals: p95 under 300 ms, first frame under 2 s.
 """
 
 from __future__ import annotations
@@ -18,10 +26,11 @@ from __future__ import annotations
 import argparse
 import json
 import logging
-import statistics
 import sys
 import tempfile
 import time
+import urllib.parse
+import urllib.request
 from datetime import UTC, datetime
 from pathlib import Path
 from typing import Any
@@ -30,125 +39,196 @@ ROOT = Path(__file__).resolve().parents[1]
 if str(ROOT) not in sys.path:
     sys.path.insert(0, str(ROOT))
 
-from tests.e2e import messages as m  # noqa: E402
-from tests.e2e.harness import CHROMIUM, CHROMIUM_ARGS, PASSWORDS, WEBUI_DIST, start_platform  # noqa: E402
-from tests.e2e.observe import RENDER_OBSERVER, renders  # noqa: E402
-from tests.fixtures.mongo import start_nx  # noqa: E402
-from tests.fixtures.mosquitto import start_dev_broker  # noqa: E402
-from tests.polling import wait_until  # noqa: E402
+from bench.support.browser import CHROMIUM_ARGS, require_chromium  # noqa: E402
+from bench.support.polling import wait_until  # noqa: E402
+from bench.support.stack import RunningStack, demo_stack  # noqa: E402
 
-logger = logging.getLogger(__name__)
+logger = logging.getLogger("bench.e2e")
 
-ASSET, CAMERA = "uav1", "eo"
-FPS = 5.0
-OBJECTS = 3
-SPACING_DEG = 0.003
-"""Objects 330 m apart: far enough at the workstation's first zoom that none is hidden in a cluster."""
+KEYS = (
+    "camera",
+    "seconds",
+    "capture_to_browser_p50_ms",
+    "capture_to_browser_p95_ms",
+    "capture_to_box_p50_ms",
+    "capture_to_box_p95_ms",
+    "video_first_frame_ms",
+    "video_frames",
+    "fixes_stored",
+    "fixes_rendered",
+    "box_frames_rendered",
+    "stack_ready_s",
+    "goal_p95_ms",
+    "goal_first_frame_ms",
+    "quick",
+)
+"""The keys of the JSON object this bench prints."""
+WEBUI_DIST = ROOT / "webui" / "dist"
+FIRST_FRAME_TIMEOUT_S = 30.0
+OBSERVER = r"""
+(() => {
+  const bench = { renders: [], selectedAt: null, firstFrameAt: null, frames: 0 };
+  window.__bench = bench;
+  const SELECTOR = "[data-capture-time]";
+  const kindOf = (node) =>
+    node.closest(".leaflet-marker-pane") ? "marker" : node.closest("canvas") ? "box" : null;
+  const record = (node) => {
+    const item = node.closest("[data-id]");
+    const kind = kindOf(node);
+    if (!item || !kind || !node.dataset.captureTime) return;
+    const capture = Date.parse(node.dataset.captureTime);
+    const id = item.dataset.id;
+    requestAnimationFrame(() => bench.renders.push({ kind, id, capture_ms: capture, at_ms: Date.now() }));
+  };
+  new MutationObserver((mutations) => {
+    for (const m of mutations) {
+      if (m.type === "attributes") {
+        if (m.target.isConnected) record(m.target);
+        continue;
+      }
+      for (const n of m.addedNodes) {
+        if (n.nodeType !== Node.ELEMENT_NODE) continue;
+        if (n.matches(SELECTOR)) record(n);
+        for (const c of n.querySelectorAll(SELECTOR)) record(c);
+      }
+    }
+  }).observe(document, { subtree: true, childList: true, attributes: true, attributeFilter: ["data-capture-time"] });
+  document.addEventListener("change", (e) => {
+    if (e.target.id !== "camera-select" || !e.target.value) return;
+    const video = document.querySelector("video.video");
+    bench.selectedAt = performance.now();
+    bench.firstFrameAt = null;
+    bench.frames = 0;
+    const onFrame = (now) => {
+      if (bench.firstFrameAt === null) bench.firstFrameAt = now;
+      bench.frames += 1;
+      video.requestVideoFrameCallback(onFrame);
+    };
+    video.requestVideoFrameCallback(onFrame);
+  }, true);
+})();
+"""
 
 
-def percentile(values: list[float], q: float) -> float:
-    """The q-quantile (0..1) by linear interpolation."""
+def percentile(values: list[float], q: float) -> float | None:
+    """The q-quantile (0..1) by linear interpolation; None without values."""
     ordered = sorted(values)
     if not ordered:
-        return float("nan")
+        return None
     pos = (len(ordered) - 1) * q
     lo = int(pos)
     hi = min(lo + 1, len(ordered) - 1)
-    return ordered[lo] + (ordered[hi] - ordered[lo]) * (pos - lo)
+    return round(ordered[lo] + (ordered[hi] - ordered[lo]) * (pos - lo), 1)
 
 
-def latencies(records: list[dict[str, Any]], sent: dict[tuple[str, int], float], kind: str) -> list[float]:
-    """First render of each sent (id, capture ms) of ``kind``, minus its capture time (ms)."""
-    first: dict[tuple[str, int], float] = {}
+def first_renders(records: list[dict[str, Any]], kind: str, since_ms: float, until_ms: float) -> dict[Any, float]:
+    """Latency (ms) of the first render of each (id, capture time) of ``kind`` captured in the window."""
+    first: dict[Any, float] = {}
     for r in records:
-        key = (str(r["id"]), round(r["capture_ms"]))
-        if r["kind"] == kind and key in sent and key not in first:
-            first[key] = float(r["at_ms"])
-    return [first[k] - sent[k] for k in first]
+        key = (str(r["id"]), r["capture_ms"])
+        if r["kind"] == kind and since_ms <= r["capture_ms"] < until_ms and key not in first:
+            first[key] = float(r["at_ms"]) - float(r["capture_ms"])
+    return first
 
 
-def summary(values: list[float]) -> dict[str, float]:
-    return {"p50": round(percentile(values, 0.5), 1), "p95": round(percentile(values, 0.95), 1)}
+def stored_fixes(stack: RunningStack, token: str, start: datetime, end: datetime) -> int:
+    """Fixes the back end stored with a capture time in [start, end), counted through the REST API."""
+    query = {"start": start.isoformat(), "end": end.isoformat(), "limit": "10000"}
+    count, cursor = 0, None
+    while True:
+        params = urllib.parse.urlencode(query | ({"cursor": cursor} if cursor else {}))
+        request = urllib.request.Request(
+            f"{stack.url}/api/v1/events?{params}", headers={"Authorization": f"Bearer {token}"}
+        )
+        with urllib.request.urlopen(request, timeout=30) as res:
+            page = json.loads(res.read())
+        count += len(page["items"])
+        cursor = page.get("next_cursor")
+        if not cursor:
+            return count
 
 
-def run(frames: int) -> dict[str, Any]:
+def login(page: Any, stack: RunningStack) -> str:
+    """Log in through the workstation's form; returns the session token the page holds."""
+    page.goto(stack.url + "/")
+    page.fill("#login-user", "admin")
+    page.fill("#login-pass", stack.password)
+    with page.expect_response(lambda r: r.url.endswith("/api/v1/auth/login")) as response:
+        page.click("#login-submit")
+    page.wait_for_selector("body.ready", timeout=30_000)
+    token: str = response.value.json()["token"]
+    return token
+
+
+def first_camera(page: Any, timeout_s: float) -> str:
+    """The first camera the menu offers, once the assets said they have one."""
+    found = wait_until(
+        lambda: page.evaluate("[...document.querySelectorAll('#camera-select option')].map(o => o.value)[1] || ''"),
+        timeout=timeout_s,
+        step=0.25,
+    )
+    if not found:
+        raise RuntimeError(f"no camera in the menu after {timeout_s:g} s")
+    return str(found)
+
+
+def run(seconds: float) -> dict[str, Any]:
+    """Boot the stack, watch the workstation for ``seconds`` after the first frame; the JSON figures."""
     from playwright.sync_api import sync_playwright
 
     if not (WEBUI_DIST / "index.html").is_file():
         raise SystemExit("webui/dist is not built: run `make webui`")
-    with tempfile.TemporaryDirectory() as tmp:
-        (Path(tmp) / "broker").mkdir()
-        (Path(tmp) / "nx").mkdir()
-        broker = start_dev_broker(Path(tmp) / "broker")
-        uri, nx = start_nx(Path(tmp) / "nx")
-        platform = start_platform(broker.host, broker.port, uri, video=None, tuning={})
-        try:
-            platform.publish(m.status(ASSET, CAMERA, None), retain=True)
-            platform.publish(m.telemetry(ASSET))
-            with sync_playwright() as pw:
-                browser = pw.chromium.launch(executable_path=CHROMIUM, args=CHROMIUM_ARGS, headless=True)
-                page = browser.new_page(viewport={"width": 1600, "height": 900})
-                page.add_init_script("localStorage.setItem('inus.settings', JSON.stringify({videoDelayMs: 0}))")
-                page.add_init_script(RENDER_OBSERVER)
-                page.goto(platform.url + "/")
-                page.fill("#login-user", "officer")
-                page.fill("#login-pass", PASSWORDS["officer"])
-                page.click("#login-submit")
-                page.wait_for_selector("body.ready", timeout=10_000)
-                page.wait_for_selector(f"#asset-list [data-asset='{ASSET}']", timeout=5000)
-                page.select_option("#camera-select", f"{ASSET}/{CAMERA}")
-                fixes: dict[tuple[str, int], float] = {}
-                boxes: dict[tuple[str, int], float] = {}
-                start = time.monotonic()
-                for seq in range(frames):
-                    time.sleep(max(0.0, start + seq / FPS - time.monotonic()))
-                    now = datetime.now(UTC)
-                    now = now.replace(microsecond=now.microsecond // 1000 * 1000)  # what Date.parse keeps
-                    capture_ms = round(now.timestamp() * 1000)
-                    platform.publish(m.detections(ASSET, CAMERA, seq, capture_time=now))
-                    boxes[("det:e2e", capture_ms)] = now.timestamp() * 1000
-                    for k in range(OBJECTS):
-                        oid = f"bench-{k}"
-                        lat = m.HOME[0] + SPACING_DEG * k + 0.00001 * seq
-                        platform.publish(m.fix(ASSET, CAMERA, oid, lat, m.HOME[1], seq=seq, capture_time=now))
-                        fixes[(oid, capture_ms)] = now.timestamp() * 1000
-                wait_until(lambda: len(renders(page)) >= len(fixes) + len(boxes), timeout=5.0)
-                time.sleep(0.5)
-                records = renders(page)
-                heap = page.evaluate("performance.memory ? performance.memory.usedJSHeapSize : null")
-                browser.close()
-        finally:
-            platform.stop()
-            nx.stop()
-            broker.server.stop()
-    marker = latencies(records, fixes, "marker")
-    listed = latencies(records, fixes, "list")
-    drawn = latencies(records, boxes, "box")
+    chromium = require_chromium()
+    booted = time.monotonic()
+    with tempfile.TemporaryDirectory(prefix="inus-bench-e2e-") as tmp, demo_stack(Path(tmp)) as stack:
+        ready_s = time.monotonic() - booted
+        with sync_playwright() as pw:
+            browser = pw.chromium.launch(executable_path=chromium, args=CHROMIUM_ARGS, headless=True)
+            page = browser.new_page(viewport={"width": 1600, "height": 900})
+            page.add_init_script(OBSERVER)
+            token = login(page, stack)
+            camera = first_camera(page, 120.0)
+            page.select_option("#camera-select", "")
+            time.sleep(1.0)  # the shown camera, if any, stops
+            page.select_option("#camera-select", camera)
+            if not wait_until(lambda: page.evaluate("window.__bench.firstFrameAt"), FIRST_FRAME_TIMEOUT_S, 0.05):
+                raise RuntimeError(f"{camera}: no video frame {FIRST_FRAME_TIMEOUT_S:g} s after selecting it")
+            start = datetime.now(UTC)
+            time.sleep(seconds)
+            end = datetime.now(UTC)
+            time.sleep(2.0)  # let the last fixes of the window arrive
+            bench = page.evaluate("window.__bench")
+            browser.close()
+        stored = stored_fixes(stack, token, start, end)
+    since, until = start.timestamp() * 1000, end.timestamp() * 1000
+    markers = list(first_renders(bench["renders"], "marker", since, until).values())
+    boxes = list(first_renders(bench["renders"], "box", since, until).values())
     return {
-        "frames": frames,
-        "fps": FPS,
-        "fixes_sent": len(fixes),
-        "markers_seen": len(marker),
-        "rows_seen": len(listed),
-        "box_frames_seen": len(drawn),
-        "capture_to_browser_p50_ms": summary(marker)["p50"],
-        "capture_to_browser_p95_ms": summary(marker)["p95"],
-        "capture_to_list_p50_ms": summary(listed)["p50"],
-        "capture_to_list_p95_ms": summary(listed)["p95"],
-        "capture_to_box_p50_ms": summary(drawn)["p50"],
-        "capture_to_box_p95_ms": summary(drawn)["p95"],
-        "capture_to_browser_mean_ms": round(statistics.fmean(marker), 1) if marker else None,
-        "js_heap_bytes": heap,
+        "camera": camera,
+        "seconds": seconds,
+        "capture_to_browser_p50_ms": percentile(markers, 0.5),
+        "capture_to_browser_p95_ms": percentile(markers, 0.95),
+        "capture_to_box_p50_ms": percentile(boxes, 0.5),
+        "capture_to_box_p95_ms": percentile(boxes, 0.95),
+        "video_first_frame_ms": round(bench["firstFrameAt"] - bench["selectedAt"], 1),
+        "video_frames": bench["frames"],
+        "fixes_stored": stored,
+        "fixes_rendered": len(markers),
+        "box_frames_rendered": len(boxes),
+        "stack_ready_s": round(ready_s, 1),
         "goal_p95_ms": 300,
+        "goal_first_frame_ms": 2000,
     }
 
 
-def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--frames", type=int, default=100, help="frames to publish at 5 frames/s")
-    args = parser.parse_args()
+def main(argv: list[str] | None = None) -> None:
+    parser = argparse.ArgumentParser(prog="python bench/e2e.py", description=__doc__.splitlines()[0])
+    parser.add_argument("--seconds", type=float, default=60.0, help="measurement window after the first frame")
+    parser.add_argument("--quick", action="store_true", help="a 5 s window (for the test suite)")
+    args = parser.parse_args(argv)
     logging.basicConfig(level=logging.WARNING)
-    print(json.dumps(run(args.frames)))
+    result = run(5.0 if args.quick else args.seconds)
+    print(json.dumps({**result, "quick": args.quick}))
 
 
 if __name__ == "__main__":
