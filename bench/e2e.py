@@ -7,15 +7,21 @@ shows a camera). An observer the benchmark adds to the page watches the DOM, whe
 the video overlay lists carries its object id and the capture time of what it shows, and stamps each change on the
 next animation frame; a ``requestVideoFrameCallback`` on the video element stamps each presented frame.
 
-- ``capture_to_browser_p50_ms`` / ``_p95_ms``: a fix's first marker on the map minus its capture time (the
-  simulated camera's frame time; one machine, one clock), over the fixes captured in the measurement window: the
-  whole chain of the demo (camera, ingest, detection, tracking, localization, back end, live stream, map).
+The window opens once the video plays and the first fix is in the list, and stays open ``--seconds``; fixes
+captured in it count, however late they are drawn (the page is watched until it has drawn nothing new for 2 s).
+
+- ``capture_to_browser_p50_ms`` / ``_p95_ms``: a fix's first showing in the event list (its row's ``<time>``
+  says its capture time) minus its capture time (the simulated camera's frame time; one machine, one clock), over
+  the fixes captured in the measurement window: the whole chain of the demo (camera, ingest, detection, tracking,
+  localization, back end, live stream, workstation).
+- ``capture_to_map_p50_ms`` / ``_p95_ms``: the same for the fix's marker on the map, where it is drawn on its own
+  (a marker inside a cluster or off screen has no glyph in the page; ``map_fixes_rendered`` says how many were).
 - ``capture_to_box_p50_ms`` / ``_p95_ms``: the same for the boxes drawn over the video (held back to match the
   video's own delay, so they include it).
 - ``video_first_frame_ms``: from the camera's selection (the menu's change event) to the first frame the video
   element presents; ``video_frames`` counts the frames presented in the window.
 - ``fixes_stored`` (from the REST API, captured in the window) beside ``fixes_rendered`` (distinct fixes whose
-  marker was drawn): the map draws each object's newest fix, so it may skip some; none is counted twice.
+  row was drawn): the list shows each object's newest fix, so it may skip some; none is counted twice.
 
 Run: .venv/bin/python bench/e2e.py [--seconds 60] [--quick] (needs webui/dist: make webui; /usr/bin/chromium).
 Goals: p95 under 300 ms, first frame under 2 s.
@@ -50,12 +56,15 @@ KEYS = (
     "seconds",
     "capture_to_browser_p50_ms",
     "capture_to_browser_p95_ms",
+    "capture_to_map_p50_ms",
+    "capture_to_map_p95_ms",
     "capture_to_box_p50_ms",
     "capture_to_box_p95_ms",
     "video_first_frame_ms",
     "video_frames",
     "fixes_stored",
     "fixes_rendered",
+    "map_fixes_rendered",
     "box_frames_rendered",
     "stack_ready_s",
     "goal_p95_ms",
@@ -65,18 +74,25 @@ KEYS = (
 """The keys of the JSON object this bench prints."""
 WEBUI_DIST = ROOT / "webui" / "dist"
 FIRST_FRAME_TIMEOUT_S = 30.0
+FIRST_FIX_TIMEOUT_S = 120.0
+SETTLE_S, SETTLE_MAX_S = 2.0, 30.0
+"""After the window, wait until nothing new was drawn for SETTLE_S (at most SETTLE_MAX_S): late fixes count."""
+HAS_ROWS = "window.__bench.renders.some((r) => r.kind === 'list')"
 OBSERVER = r"""
 (() => {
   const bench = { renders: [], selectedAt: null, firstFrameAt: null, frames: 0 };
   window.__bench = bench;
-  const SELECTOR = "[data-capture-time]";
+  const SELECTOR = "[data-capture-time], #event-list time[datetime]";
   const kindOf = (node) =>
-    node.closest(".leaflet-marker-pane") ? "marker" : node.closest("canvas") ? "box" : null;
+    node.closest("#event-list") ? "list"
+    : node.closest(".leaflet-marker-pane") ? "marker"
+    : node.closest("canvas") ? "box" : null;
   const record = (node) => {
     const item = node.closest("[data-id]");
     const kind = kindOf(node);
-    if (!item || !kind || !node.dataset.captureTime) return;
-    const capture = Date.parse(node.dataset.captureTime);
+    const time = node.dataset.captureTime || node.getAttribute("datetime");
+    if (!item || !kind || !time) return;
+    const capture = Date.parse(time);
     const id = item.dataset.id;
     requestAnimationFrame(() => bench.renders.push({ kind, id, capture_ms: capture, at_ms: Date.now() }));
   };
@@ -92,7 +108,9 @@ OBSERVER = r"""
         for (const c of n.querySelectorAll(SELECTOR)) record(c);
       }
     }
-  }).observe(document, { subtree: true, childList: true, attributes: true, attributeFilter: ["data-capture-time"] });
+  }).observe(document, {
+    subtree: true, childList: true, attributes: true, attributeFilter: ["data-capture-time", "datetime"],
+  });
   document.addEventListener("change", (e) => {
     if (e.target.id !== "camera-select" || !e.target.value) return;
     const video = document.querySelector("video.video");
@@ -133,7 +151,7 @@ def first_renders(records: list[dict[str, Any]], kind: str, since_ms: float, unt
 
 def stored_fixes(stack: RunningStack, token: str, start: datetime, end: datetime) -> int:
     """Fixes the back end stored with a capture time in [start, end), counted through the REST API."""
-    query = {"start": start.isoformat(), "end": end.isoformat(), "limit": "10000"}
+    query = {"start": start.isoformat(), "end": end.isoformat(), "limit": "1000"}
     count, cursor = 0, None
     while True:
         params = urllib.parse.urlencode(query | ({"cursor": cursor} if cursor else {}))
@@ -146,6 +164,18 @@ def stored_fixes(stack: RunningStack, token: str, start: datetime, end: datetime
         cursor = page.get("next_cursor")
         if not cursor:
             return count
+
+
+def settle(page: Any) -> None:
+    """Wait until the page has drawn nothing new for ``SETTLE_S`` (at most ``SETTLE_MAX_S``)."""
+    deadline = time.monotonic() + SETTLE_MAX_S
+    count = page.evaluate("window.__bench.renders.length")
+    while time.monotonic() < deadline:
+        time.sleep(SETTLE_S)
+        now = page.evaluate("window.__bench.renders.length")
+        if now == count:
+            return
+        count = now
 
 
 def login(page: Any, stack: RunningStack) -> str:
@@ -193,27 +223,33 @@ def run(seconds: float) -> dict[str, Any]:
             page.select_option("#camera-select", camera)
             if not wait_until(lambda: page.evaluate("window.__bench.firstFrameAt"), FIRST_FRAME_TIMEOUT_S, 0.05):
                 raise RuntimeError(f"{camera}: no video frame {FIRST_FRAME_TIMEOUT_S:g} s after selecting it")
+            if not wait_until(lambda: page.evaluate(HAS_ROWS), FIRST_FIX_TIMEOUT_S, 0.25):
+                raise RuntimeError(f"no fix in the event list {FIRST_FIX_TIMEOUT_S:g} s after the first frame")
             start = datetime.now(UTC)
             time.sleep(seconds)
             end = datetime.now(UTC)
-            time.sleep(2.0)  # let the last fixes of the window arrive
+            settle(page)
             bench = page.evaluate("window.__bench")
             browser.close()
         stored = stored_fixes(stack, token, start, end)
     since, until = start.timestamp() * 1000, end.timestamp() * 1000
+    rows = list(first_renders(bench["renders"], "list", since, until).values())
     markers = list(first_renders(bench["renders"], "marker", since, until).values())
     boxes = list(first_renders(bench["renders"], "box", since, until).values())
     return {
         "camera": camera,
         "seconds": seconds,
-        "capture_to_browser_p50_ms": percentile(markers, 0.5),
-        "capture_to_browser_p95_ms": percentile(markers, 0.95),
+        "capture_to_browser_p50_ms": percentile(rows, 0.5),
+        "capture_to_browser_p95_ms": percentile(rows, 0.95),
+        "capture_to_map_p50_ms": percentile(markers, 0.5),
+        "capture_to_map_p95_ms": percentile(markers, 0.95),
         "capture_to_box_p50_ms": percentile(boxes, 0.5),
         "capture_to_box_p95_ms": percentile(boxes, 0.95),
         "video_first_frame_ms": round(bench["firstFrameAt"] - bench["selectedAt"], 1),
         "video_frames": bench["frames"],
         "fixes_stored": stored,
-        "fixes_rendered": len(markers),
+        "fixes_rendered": len(rows),
+        "map_fixes_rendered": len(markers),
         "box_frames_rendered": len(boxes),
         "stack_ready_s": round(ready_s, 1),
         "goal_p95_ms": 300,
