@@ -12,7 +12,8 @@ a machine busy with other work (fewer cores used) from workers that slow each ot
 Default model: models/thermal_detector.onnx; without it a small convolutional YOLOv8-layout model is built
 with the ``onnx`` helper API (``model`` says which).
 
-Run: .venv/bin/python -m bench.scale [--seconds 12] [--warmup 3] (prints one JSON object on its last line)
+Run: .venv/bin/python -m bench.scale [--seconds 12] [--warmup 3] [--quick] (prints one JSON object on its last line;
+``--quick``: 2 s windows after 1 s of warm-up, for the test suite)
 """
 
 from __future__ import annotations
@@ -60,6 +61,26 @@ logger = logging.getLogger(__name__)
 
 ASSET = "bench"
 STOPPING = re.compile(r"stopping: (\{.*\})")
+KEYS = (
+    "model",
+    "cpus",
+    "load_avg_1m",
+    "bare_fps_1_thread",
+    "published_fps",
+    "one_worker_fps",
+    "two_worker_fps",
+    "ratio",
+    "duplicates",
+    "worker_cores_used",
+    "worker_cpu_ms_per_frame",
+    "saturated",
+    "runs_fps",
+    "processed_per_worker",
+    "seconds",
+    "repeats",
+    "quick",
+)
+"""The keys of the JSON object this bench prints."""
 
 
 def fallback_model(path: Path) -> Path:
@@ -265,14 +286,17 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--repeats", type=int, default=1, help="alternating 1- and 2-worker runs (medians)")
     parser.add_argument("--frames", type=int, default=32, help="distinct pre-encoded frames")
     parser.add_argument("--pin", action=argparse.BooleanOptionalAction, default=True, help="one core per worker")
+    parser.add_argument("--quick", action="store_true", help="2 s windows, 1 s warm-up, 8 frames")
     args = parser.parse_args(argv)
+    if args.quick:
+        args.seconds, args.warmup, args.frames, args.repeats = 2.0, 1.0, 8, 1
     with tempfile.TemporaryDirectory() as tmp:
         model, built = args.model, False
         if not model.is_file():
             model, built = fallback_model(Path(tmp) / "bench_detector.onnx"), True
         images = synthetic_frames(args.frames)
         jpegs = [cv2.imencode(".jpg", f, [cv2.IMWRITE_JPEG_QUALITY, 90])[1].tobytes() for f in images]
-        bare = bare_fps(YoloDetector(YoloConfig(model=model, threads=1)), images, 3.0)
+        bare = bare_fps(YoloDetector(YoloConfig(model=model, threads=1)), images, 1.0 if args.quick else 3.0)
         rate = args.overload * 2 * bare
         runs: dict[int, list[Run]] = {1: [], 2: []}
         with local_mosquitto() as port:
@@ -301,6 +325,7 @@ def main(argv: list[str] | None = None) -> None:
         "processed_per_worker": [[s.get("processed") for s in r.stats] for r in every],
         "seconds": args.seconds,
         "repeats": args.repeats,
+        "quick": args.quick,
     }
     print(json.dumps(result))
 

@@ -11,6 +11,7 @@ is the same from the first second of the stream, and ``rss_timeline_mb`` samples
 reader sees whether memory levels off. Stops by itself after ``--seconds`` and a bounded drain.
 
 Run: .venv/bin/python bench/soak.py [--cameras 20] [--fps 5] [--scan-hz 10] [--seconds 600] [--warmup-s 60]
+     .venv/bin/python bench/soak.py --quick   (2 cameras at 2 fps, scans at 2 Hz, 10 s: that it runs)
 """
 
 from __future__ import annotations
@@ -37,13 +38,12 @@ import cv2  # noqa: E402
 import numpy as np  # noqa: E402
 from pymongo import MongoClient  # noqa: E402
 
+from bench.support.servers import servers  # noqa: E402
 from shared.bus import Bus, BusSettings, Delivery  # noqa: E402
 from shared.contracts.examples import EXAMPLES, POSE  # noqa: E402
 from shared.contracts.frames import FrameHeader, FrameRef, PoseQuality  # noqa: E402
 from shared.contracts.topics import Filters, TopicKind  # noqa: E402
 from shared.contracts.usv import LidarScanHeader  # noqa: E402
-from tests.fixtures.mongo import start_nx  # noqa: E402
-from tests.fixtures.mosquitto import start_dev_broker  # noqa: E402
 
 logger = logging.getLogger(__name__)
 
@@ -57,6 +57,33 @@ START_S = 90.0
 COLLECTIONS = {"detections": "detections", "localized": "localized", "obstacles": "obstacles"}
 """Probe channel -> the back end's collection."""
 USVS = ("usv1", "usv2")
+KEYS = (
+    "cameras",
+    "fps",
+    "usvs",
+    "scan_hz",
+    "seconds",
+    "frames_published",
+    "scans_published",
+    "products",
+    "events_per_s",
+    "frames_analysed_per_s",
+    "latency_p50_ms",
+    "latency_p99_ms",
+    "lost",
+    "lost_by_kind",
+    "warmup_s",
+    "rss_start_mb",
+    "rss_end_mb",
+    "rss_growth_by_service",
+    "rss_growth",
+    "rss_growth_from_start",
+    "rss_timeline_mb",
+    "load_average_1min",
+    "services_alive",
+    "quick",
+)
+"""The keys of the JSON object this bench prints."""
 
 
 def thermal_frames(count: int, seed: int = 7) -> list[bytes]:
@@ -163,13 +190,28 @@ def growth(start: dict[str, int], end: dict[str, int]) -> dict[str, float]:
 
 
 def run(cameras: int, fps: float, scan_hz: float, seconds: float, warmup_s: float, sample_s: float) -> dict[str, Any]:
+    """The soak on its own broker (development config) and database; its logs stay in a temp folder."""
     workdir = Path(tempfile.mkdtemp(prefix="inus-soak-"))
-    broker = start_dev_broker(workdir / "broker")
-    mongo_uri, nx = start_nx(workdir / "mongo")
+    with servers(workdir, unlimited_queue=False) as (mqtt_url, mongo_uri, _server):
+        return soak(workdir, mqtt_url, mongo_uri, cameras, fps, scan_hz, seconds, warmup_s, sample_s)
+
+
+def soak(
+    workdir: Path,
+    mqtt_url: str,
+    mongo_uri: str,
+    cameras: int,
+    fps: float,
+    scan_hz: float,
+    seconds: float,
+    warmup_s: float,
+    sample_s: float,
+) -> dict[str, Any]:
+    """Start the services, stream for ``seconds``, drain and measure."""
     database = f"soak_{uuid.uuid4().hex[:8]}"
     env = {
         **os.environ,
-        "MQTT_URL": broker.url,
+        "MQTT_URL": mqtt_url,
         "MONGO_URI": mongo_uri,
         "INUS_MQTT_SESSION_EXPIRY_S": "0",
         "INUS_BACKEND_DATABASE": database,
@@ -181,7 +223,7 @@ def run(cameras: int, fps: float, scan_hz: float, seconds: float, warmup_s: floa
         "OMP_NUM_THREADS": "1",
     }
     services: dict[str, subprocess.Popen[bytes]] = {}
-    settings = BusSettings(url=broker.url, session_expiry_s=0)
+    settings = BusSettings(url=mqtt_url, session_expiry_s=0)
     probe = Probe()
     watcher = Bus(settings, service="soak_probe", instance="0", persistent=False)
     watcher.subscribe(Filters.DETECTIONS, probe.on("detections"))
@@ -287,8 +329,6 @@ def run(cameras: int, fps: float, scan_hz: float, seconds: float, warmup_s: floa
                 proc.wait(10)
             except subprocess.TimeoutExpired:
                 proc.kill()
-        nx.stop()
-        broker.server.stop()
 
 
 def wait_online(probe: Probe, services: dict[str, subprocess.Popen[bytes]], workdir: Path) -> None:
@@ -342,12 +382,16 @@ def main() -> None:
         help="RSS start is read this long into the stream (default: 10%% of --seconds); see docs/reliability.md",
     )
     parser.add_argument("--sample-s", type=float, default=30.0, help="RSS timeline period (s)")
+    parser.add_argument("--quick", action="store_true", help="2 cameras at 2 fps, 2 Hz scans, 10 s (test suite)")
     args = parser.parse_args()
+    if args.quick:
+        args.cameras, args.fps, args.scan_hz, args.seconds, args.warmup_s, args.sample_s = 2, 2.0, 2.0, 10.0, 2.0, 2.0
     warmup_s = WARMUP_FRACTION * args.seconds if args.warmup_s is None else args.warmup_s
     if not 0 <= warmup_s < args.seconds or args.sample_s <= 0:
         parser.error("need 0 <= --warmup-s < --seconds and --sample-s > 0")
     logging.basicConfig(level=logging.WARNING, format="%(levelname)s %(name)s: %(message)s")
-    print(json.dumps(run(args.cameras, args.fps, args.scan_hz, args.seconds, warmup_s, args.sample_s)))
+    result = run(args.cameras, args.fps, args.scan_hz, args.seconds, warmup_s, args.sample_s)
+    print(json.dumps({**result, "quick": args.quick}))
 
 
 if __name__ == "__main__":

@@ -52,6 +52,23 @@ logger = logging.getLogger("bench.tiles")
 TMS = morecantile.tms.get("WebMercatorQuad")
 LAYER = "bench-large"
 ASSET = "uav1"
+KEYS = (
+    "quick",
+    "mbtiles_mb",
+    "tiles_in_file",
+    "requests",
+    "tile_p50_ms",
+    "tile_p95_ms",
+    "raw_sqlite_p95_ms",
+    "http_health_p95_ms",
+    "tile_over_health_p95",
+    "map_first_paint_ms",
+    "map_first_paint_cold_ms",
+    "paint_runs",
+    "goal_tile_p95_ms",
+    "goal_map_first_paint_ms",
+)
+"""The keys of the JSON object this bench prints."""
 PAINT_DONE = """() => {
   const imgs = [...document.querySelectorAll('.basemap-tiles img')];
   const shown = imgs.filter((i) => i.offsetParent !== null);

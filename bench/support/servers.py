@@ -65,26 +65,25 @@ def process(command: list[str], ready: Callable[[], bool], workdir: Path, name: 
 
 
 @contextlib.contextmanager
-def dev_mosquitto(workdir: Path) -> Iterator[str]:
-    """Mosquitto with broker/'s development config (anonymous) and an unlimited queue; yields its URL."""
+def dev_mosquitto(workdir: Path, *, unlimited_queue: bool = False) -> Iterator[str]:
+    """Mosquitto with broker/'s development config (anonymous), its queue limit lifted if asked; yields its URL."""
     binary = find_mosquitto()
     if binary is None:
         raise SystemExit("mosquitto is not installed (apt-get install mosquitto)")
     mqtt_port = free_port()
     conf = workdir / "mosquitto.conf"
-    text = render(
-        DEVELOPMENT_CONF.read_text(), ports={1883: mqtt_port}, host=LOOPBACK, values={"max_queued_messages": "0"}
-    )
+    values = {"max_queued_messages": "0"} if unlimited_queue else {}
+    text = render(DEVELOPMENT_CONF.read_text(), ports={1883: mqtt_port}, host=LOOPBACK, values=values)
     conf.write_text(text)
     with process([binary, "-c", str(conf)], lambda: port_open(LOOPBACK, mqtt_port), workdir, "mosquitto"):
         yield f"mqtt://{LOOPBACK}:{mqtt_port}"
 
 
 @contextlib.contextmanager
-def servers(workdir: Path) -> Iterator[tuple[str, str, str]]:
+def servers(workdir: Path, *, unlimited_queue: bool = True) -> Iterator[tuple[str, str, str]]:
     """(mqtt url, mongo uri, database server name): :func:`dev_mosquitto`, and nx-27017 unless ``MONGO_URI``
     is set."""
-    with dev_mosquitto(workdir) as mqtt_url:
+    with dev_mosquitto(workdir, unlimited_queue=unlimited_queue) as mqtt_url:
         external = os.environ.get("MONGO_URI")
         if external:
             yield mqtt_url, external, "mongodb (MONGO_URI)"
