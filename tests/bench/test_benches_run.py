@@ -19,8 +19,8 @@ import pytest
 
 ROOT = Path(__file__).resolve().parents[2]
 BENCHES = sorted(p.stem for p in (ROOT / "bench").glob("*.py") if p.stem != "__init__")
-QUICK_TIMEOUT_S = 240
-"""Per bench; quick modes take seconds on a quiet machine, this leaves room for a loaded one."""
+QUICK_TIMEOUT_S = 420
+"""Per bench: a hang, not a speed limit (quick modes take seconds of CPU; a loaded 2-core machine stretches them)."""
 
 pytestmark = [pytest.mark.slow, pytest.mark.timeout(QUICK_TIMEOUT_S + 60)]
 
