@@ -251,6 +251,8 @@ def raw_pipeline_rate(uri: str, mqtt_url: str, batches: list[RawBatch]) -> tuple
         counter = db[COUNTERS].find_one_and_update(
             {"_id": STREAM}, {"$inc": {"value": len(batch.docs)}}, upsert=True, return_document=ReturnDocument.AFTER
         )
+        if counter is None:
+            raise RuntimeError("the sequence counter was not upserted")
         first = int(counter["value"]) - len(batch.docs) + 1
         for offset, doc in enumerate(batch.docs):
             doc["seq"] = first + offset

@@ -94,7 +94,7 @@ class Counter:
             self.done.set()
 
 
-def _measure(send: Callable[[], None], counter: Counter, messages: int, probes: int) -> dict[str, float]:
+def _measure(send: Callable[[], object], counter: Counter, messages: int, probes: int) -> dict[str, float]:
     """Throughput of a burst of ``messages`` and latency of ``probes`` one at a time; a message that never
     arrives is counted lost, not timed."""
     counter.expect(messages)

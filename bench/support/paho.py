@@ -5,6 +5,7 @@ from __future__ import annotations
 import socket
 import threading
 from collections.abc import Callable
+from typing import Any
 
 import paho.mqtt.client as mqtt
 from paho.mqtt.enums import CallbackAPIVersion
@@ -15,7 +16,7 @@ SIDE = "paho 2, MQTT v5, TCP_NODELAY, clean start"
 """What every baseline client here does, for the benches' JSON."""
 
 
-def _no_delay(_client: mqtt.Client, _userdata: object, sock: socket.socket) -> None:
+def _no_delay(_client: mqtt.Client, _userdata: object, sock: Any) -> None:
     sock.setsockopt(socket.IPPROTO_TCP, socket.TCP_NODELAY, 1)
 
 

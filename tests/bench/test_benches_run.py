@@ -54,7 +54,8 @@ def test_bench_runs_quick(name: str) -> None:
             timeout=QUICK_TIMEOUT_S,
         )
     except subprocess.TimeoutExpired as exc:
-        pytest.fail(f"bench.{name} --quick ran past {QUICK_TIMEOUT_S} s; stderr:\n{exc.stderr}")
+        stderr = exc.stderr.decode(errors="replace") if isinstance(exc.stderr, bytes) else exc.stderr
+        pytest.fail(f"bench.{name} --quick ran past {QUICK_TIMEOUT_S} s; stderr:\n{stderr}")
     assert done.returncode == 0, f"bench.{name} --quick exited {done.returncode}:\n{done.stderr[-4000:]}"
     lines = [line for line in done.stdout.splitlines() if line.strip()]
     assert lines, f"bench.{name} printed nothing"
