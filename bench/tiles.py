@@ -37,15 +37,24 @@ import cv2  # noqa: E402
 import morecantile  # noqa: E402
 import numpy as np  # noqa: E402
 
+from bench.support.backend import OFFICER, WEBUI_DIST, served_backend  # noqa: E402
+from bench.support.browser import CHROMIUM_ARGS, require_chromium  # noqa: E402
+from bench.support.servers import servers  # noqa: E402
 from services.backend.basemaps.mbtiles import write_mbtiles  # noqa: E402
 from services.sim.basemap import world_orthophoto  # noqa: E402
 from services.sim.world.config import DEFAULT_ORIGIN_LAT, DEFAULT_ORIGIN_LON  # noqa: E402
+from shared.contracts import topics  # noqa: E402
+from shared.contracts.assets import AssetKind, AssetStatus, Availability, CameraInfo, StreamState  # noqa: E402
 from shared.contracts.base import utc_now  # noqa: E402
+from shared.contracts.common import (  # noqa: E402
+    AltitudeReference,
+    AngleFrame,
+    Attitude,
+    CameraState,
+    GeoPosition,
+    GimbalAttitude,
+)
 from shared.contracts.telemetry import Telemetry, TelemetrySource  # noqa: E402
-from tests.e2e import messages as m  # noqa: E402
-from tests.e2e.harness import CHROMIUM, CHROMIUM_ARGS, FAST, PASSWORDS, WEBUI_DIST, start_platform  # noqa: E402
-from tests.fixtures.mongo import start_nx  # noqa: E402
-from tests.fixtures.mosquitto import start_dev_broker  # noqa: E402
 
 logger = logging.getLogger("bench.tiles")
 
@@ -77,17 +86,30 @@ PAINT_DONE = """() => {
 }"""
 
 
+FAST = {"ingest_batch_wait_ms": 1, "stream_poll_s": 0.05}
+"""The shortest batching and stream polling: the asset is on the map as soon as it is stored."""
+
+
 def over_the_world(asset: str) -> Telemetry:
-    """A telemetry sample of ``asset`` above the demo world's origin."""
-    p = m.pose(lat=DEFAULT_ORIGIN_LAT, lon=DEFAULT_ORIGIN_LON)
+    """A telemetry sample of ``asset`` 120 m above the demo world's origin, looking 50 degrees down."""
     return Telemetry(
         asset=asset,
         sample_time=utc_now(),
         source=TelemetrySource.SIM,
-        position=p.position,
-        platform=p.platform,
-        gimbal=p.gimbal,
-        camera=p.camera,
+        position=GeoPosition(
+            lat=DEFAULT_ORIGIN_LAT, lon=DEFAULT_ORIGIN_LON, alt_m=120.0, alt_ref=AltitudeReference.HOME
+        ),
+        platform=Attitude(yaw_deg=45.0, pitch_deg=0.0, roll_deg=0.0),
+        gimbal=GimbalAttitude(yaw_deg=0.0, pitch_deg=-50.0, roll_deg=0.0, frame=AngleFrame.PLATFORM),
+        camera=CameraState(zoom=1.0, hfov_deg=60.0, vfov_deg=36.0),
+    )
+
+
+def online(asset: str) -> AssetStatus:
+    """The asset's retained status: online, one camera without video."""
+    camera = CameraInfo(camera="eo", width=1280, height=720, stream=StreamState.OK, whep_url=None)
+    return AssetStatus(
+        asset=asset, kind=AssetKind.UAV, state=Availability.ONLINE, cameras=[camera], last_telemetry=utc_now()
     )
 
 
@@ -184,14 +206,15 @@ def first_paints(url: str, runs: int) -> list[float]:
     from playwright.sync_api import sync_playwright
 
     out: list[float] = []
+    user, password = OFFICER
     with sync_playwright() as pw:
-        browser = pw.chromium.launch(executable_path=CHROMIUM, args=CHROMIUM_ARGS, headless=True)
+        browser = pw.chromium.launch(executable_path=require_chromium(), args=CHROMIUM_ARGS, headless=True)
         for _ in range(runs):
             context = browser.new_context(viewport={"width": 1600, "height": 900})
             page = context.new_page()
             page.goto(url + "/")
-            page.fill("#login-user", "officer")
-            page.fill("#login-pass", PASSWORDS["officer"])
+            page.fill("#login-user", user)
+            page.fill("#login-pass", password)
             start = page.evaluate(
                 "() => { document.querySelector('#login-submit').click(); return performance.now(); }"
             )
@@ -211,17 +234,15 @@ def run(quick: bool) -> dict[str, Any]:
         work = Path(tmp)
         folder = work / "basemaps"
         folder.mkdir()
-        (work / "broker").mkdir()
-        (work / "nx").mkdir()
         keys = make_mbtiles(folder / f"{LAYER}.mbtiles", min_bytes)
         size_mb = (folder / f"{LAYER}.mbtiles").stat().st_size / 1024 / 1024
         world_orthophoto(folder, 7)
-        broker = start_dev_broker(work / "broker")
-        uri, nx = start_nx(work / "nx")
-        platform = start_platform(broker.host, broker.port, uri, video=None, tuning={**FAST, "basemap_dirs": [folder]})
-        try:
-            token = platform.token("officer")
-            port = platform.http.port
+        with (
+            servers(work) as (mqtt_url, mongo_uri, _server),
+            served_backend(mqtt_url, mongo_uri, **FAST, basemap_dirs=[folder]) as backend,
+        ):
+            token = backend.token(*OFFICER)
+            port = backend.http.port
             rnd = random.Random(1)
             sample = [rnd.choice(keys) for _ in range(requests)]
             paths = [f"/api/v1/basemaps/{LAYER}/{z}/{x}/{y}" for z, x, y in sample]
@@ -229,13 +250,9 @@ def run(quick: bool) -> dict[str, Any]:
             tile_ms = timed_gets(port, paths, token)
             health_ms = timed_gets(port, ["/health"] * requests, token)
             raw_ms = raw_reads(folder / f"{LAYER}.mbtiles", sample)
-            platform.publish(m.status(ASSET, "eo", None), retain=True)
-            platform.publish(over_the_world(ASSET))
-            paints = first_paints(platform.url, 2 if quick else 5)
-        finally:
-            platform.stop()
-            nx.stop()
-            broker.server.stop()
+            backend.publish(topics.asset_status(ASSET), online(ASSET))
+            backend.publish(topics.telemetry(ASSET), over_the_world(ASSET))
+            paints = first_paints(backend.url, 2 if quick else 5)
     p95 = percentile(tile_ms, 0.95)
     return {
         "quick": quick,
