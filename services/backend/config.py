@@ -27,6 +27,7 @@ DEFAULT_RETENTION_S: dict[str, int] = {
     "command_log": 365 * DAY_S,
     "dead_letters": 7 * DAY_S,
     "object_events": 30 * DAY_S,
+    "object_log": 7 * DAY_S,
     "snapshots": 30 * DAY_S,
     "alerts": 365 * DAY_S,
     "alert_log": 365 * DAY_S,
@@ -75,11 +76,17 @@ class BackendSettings(PlatformSettings):
     csv_max_rows: int = Field(default=100_000, ge=1, title="Most rows in one CSV export")
     session_ttl_s: int = Field(default=12 * 3600, ge=60, title="Lifetime of a login session token (s)")
     token_cache_s: float = Field(default=2.0, ge=0, le=60, title="How long a checked token is trusted without a lookup")
-    login_max_failures: int = Field(default=5, ge=1, title="Failed logins per user name within the window")
-    login_max_attempts_per_ip: int = Field(
-        default=30, ge=1, title="Login attempts per client address within the window"
+    login_max_failures: int = Field(
+        default=5, ge=1, title="Failed logins per user name and address before that pair must wait (back-off)"
     )
-    login_window_s: float = Field(default=300.0, gt=0, title="Login rate-limit window (s)")
+    login_max_failures_per_ip: int = Field(
+        default=30, ge=1, title="Failed logins per address, any user name, before that address must wait (back-off)"
+    )
+    login_backoff_s: float = Field(default=1.0, gt=0, le=3600, title="First back-off wait; it doubles per failure (s)")
+    login_backoff_max_s: float = Field(default=300.0, gt=0, le=86_400, title="Longest back-off wait (s)")
+    login_window_s: float = Field(
+        default=900.0, gt=0, title="Failures are forgotten this long after the back-off ends without another (s)"
+    )
     trust_forwarded_for: bool = Field(default=False, title="Take the client address from X-Forwarded-For (proxy)")
     admin_username: str = Field(default="admin", pattern=r"^[A-Za-z0-9_.@-]{1,64}$", title="Initial admin user name")
     admin_password: SecretStr | None = Field(default=None, title="Initial admin password (created when missing)")
@@ -107,6 +114,16 @@ class BackendSettings(PlatformSettings):
         default=64, ge=0, le=10_000, title="Frames kept to cut event snapshots from (0: no snapshots, no frames read)"
     )
     event_sweep_s: float = Field(default=0.5, gt=0, le=60, title="How often events unseen are looked for (s)")
+    alert_hysteresis_m: float = Field(
+        default=3.0, ge=0, le=1000, title="An object enters (leaves) a zone this far inside (outside) its boundary (m)"
+    )
+    alert_presence_memory_s: float = Field(
+        default=60.0, gt=0, le=86_400, title="An object's zones are remembered this long unseen (s)"
+    )
+    alert_rule_max: int = Field(default=20, ge=1, le=100_000, title="Alerts a rule raises per window at most")
+    alert_rule_window_s: float = Field(
+        default=60.0, ge=0, le=86_400, title="Window of the per-rule limit; the rest are grouped (0: no limit, s)"
+    )
 
     @field_validator("retention_s")
     @classmethod

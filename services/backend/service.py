@@ -10,6 +10,7 @@ from pymongo.errors import ConnectionFailure
 from services.backend.api.users.service import ensure_admin
 from services.backend.app import create_app
 from services.backend.batching import Batcher
+from services.backend.command_watch import CommandWatch
 from services.backend.config import BackendSettings
 from services.backend.http.context import BackendContext
 from services.backend.ingest import SUBSCRIBED, Ingest
@@ -55,9 +56,15 @@ class Backend:
                 update_interval_s=settings.event_update_interval_s,
                 trajectory_interval_s=settings.event_trajectory_interval_s,
                 trajectory_max=settings.event_trajectory_max,
+                hysteresis_m=settings.alert_hysteresis_m,
+                presence_memory_s=settings.alert_presence_memory_s,
+                rule_max_alerts=settings.alert_rule_max,
+                rule_window_s=settings.alert_rule_window_s,
             ),
             self.zone_cache.get,
         )
+        self.metrics.untracked_fixes.set_function(lambda: self.lifecycle.untracked)
+        self.metrics.alerts_grouped.set_function(lambda: self.lifecycle.limiter.held)
         self.ingest = Ingest(
             self.store.db,
             self.metrics,
@@ -69,6 +76,7 @@ class Backend:
         )
         self.ingest.listeners.append(self.hub.wake)
         self.batcher: Batcher | None = None
+        self.command_watch = CommandWatch(self.store.db, self.metrics)
         db = self.store.db
         self.housekeeping = [
             Periodic("command-timeouts", COMMAND_SWEEP_S, lambda: expire_commands(db, self.hub.wake)),
@@ -124,6 +132,7 @@ class Backend:
         )
         for topic_filter in SUBSCRIBED:
             self.bus.subscribe_deferred(topic_filter, self.batcher.put, share_group=SHARE_GROUP)
+        self.bus.subscribe(Filters.COMMANDS, self.command_watch.handle, share_group=SHARE_GROUP)
         if self.settings.snapshot_frames:
             self.bus.subscribe_deferred(Filters.FRAMES, self.ingest.frame)
         self.bus.start()

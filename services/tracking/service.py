@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import logging
 import threading
+from collections import Counter
 from collections.abc import Callable, Hashable
 from datetime import datetime
 
@@ -42,6 +43,8 @@ class TrackingService:
         self._commands: dict[str, str] = {}
         self._latest_capture: dict[str, datetime] = {}
         self.late_detections = 0
+        self.by_issuer: Counter[str] = Counter()
+        """Track commands handled, per the issuer each names (logged with each and at stop)."""
         self._lock = threading.Lock()
 
     def handle_frame(self, header: FrameHeader, image: bytes) -> Outbox:
@@ -66,6 +69,8 @@ class TrackingService:
     def handle_detections(self, message: Detections) -> Outbox:
         """Give a frame's detections their multi-object track ids, and offer them to lost single tracks.
 
+        Only detections of confirmed tracks are published (``tracked``); the others make no object.
+
         Detections of a frame captured no later than the last one the camera's tracks have seen (a copy sent
         again, or a frame overtaken by a later one from another detection worker) are counted and left: a
         tracker stepped back in time would move every track the wrong way.
@@ -87,19 +92,26 @@ class TrackingService:
             self._latest_capture[camera] = ref.capture_time
             frame = self._frames.get(camera, {}).get(ref.seq)
             ids = self.mot.update(camera, found, _pixels(frame))
-            out = [self._tracked(message, ids)] if message.detections else []
+            out = self._tracked(message, ids)
             if found:
                 out += [self._message(u) for u in self.single.reacquire(camera, ref.seq, found)]
             return out
 
-    def _tracked(self, message: Detections, ids: list[int | None]) -> tuple[str, Message]:
-        """The detections again with their track ids (``m<id>``; None while a track is unconfirmed)."""
+    def _tracked(self, message: Detections, ids: list[str | None]) -> Outbox:
+        """The frame's confirmed detections with their track ids; none while every track is unconfirmed.
+
+        A detection whose track is not confirmed yet (younger than ``mot.confirm_hits`` frames) is left
+        out: it has no stable id, so downstream it would become an object of one frame.
+        """
         detections = [
-            d.model_copy(update={"track_id": None if track is None else f"m{track}"})
+            d.model_copy(update={"track_id": track})
             for d, track in zip(message.detections, ids, strict=True)
+            if track is not None
         ]
+        if not detections:
+            return []
         tracked = message.model_copy(update={"id": f"{message.id}:mot", "detections": detections})
-        return topics.tracked(message.frame.asset, message.frame.camera), tracked
+        return [(topics.tracked(message.frame.asset, message.frame.camera), tracked)]
 
     def handle_start(self, command: TrackStartCommand) -> Outbox:
         """Start a track, answering with an accepted or rejected acknowledgement."""
@@ -107,6 +119,7 @@ class TrackingService:
             return []
         box = command.box
         with self._lock:
+            self.by_issuer[command.issued_by] += 1
             try:
                 update = self.single.start(
                     camera=f"{command.asset}/{command.camera}",
@@ -116,8 +129,9 @@ class TrackingService:
                     frame_key=command.frame_seq,
                 )
             except StartRefused as exc:
-                logger.info("track start %s refused: %s", command.id, exc.reason)
+                logger.info("track start %s issued by %r refused: %s", command.id, command.issued_by, exc.reason)
                 return [self._ack(command, CommandKind.TRACK_START, AckStatus.REJECTED, exc.reason)]
+            logger.info("track start %s issued by %r: track %s", command.id, command.issued_by, update.track_id)
             self._commands[update.track_id] = command.id
             ack = self._ack(command, CommandKind.TRACK_START, AckStatus.ACCEPTED, None, update.track_id)
             return [ack, self._message(update)]
@@ -127,10 +141,13 @@ class TrackingService:
         if not self.settings.serves(command.asset, command.camera):
             return []
         with self._lock:
+            self.by_issuer[command.issued_by] += 1
             try:
                 update = self.single.stop(command.track_id, camera=f"{command.asset}/{command.camera}")
             except StopRefused as exc:
+                logger.info("track stop %s issued by %r refused: %s", command.id, command.issued_by, exc.reason)
                 return [self._ack(command, CommandKind.TRACK_STOP, AckStatus.REJECTED, exc.reason)]
+            logger.info("track stop %s issued by %r: track %s", command.id, command.issued_by, command.track_id)
             message = self._message(update)
             self._commands.pop(command.track_id, None)
             return [self._ack(command, CommandKind.TRACK_STOP, AckStatus.DONE, None, command.track_id), message]

@@ -98,7 +98,10 @@ async function main() {
   const cameraControl = new CameraControl(state, commands, settings, {
     player,
     menu,
-    onPointMode: (on) => $("map").classList.toggle("point-mode", on),
+    onPointMode: (on) => {
+      $("map").classList.toggle("point-mode", on);
+      if (on) workspace.inspector.close(); // a popup over the map would take the click meant for the camera
+    },
   });
   const settingsUi = settingsDialog(settings);
   const help = helpDialog();
@@ -147,6 +150,7 @@ async function main() {
   const overlay = ({ frame }, { key, captureMs, item }) => player.addBox(frame.asset, frame.camera, key, captureMs, item);
   routeEntries(stream, {
     localized: (d) => state.applyLocalized(d),
+    objects: (d) => state.applyObjectEvent(d),
     assets: (d) => state.applyAsset(d, true),
     telemetry: (d) => state.applyTelemetry(d),
     obstacles: (d) => state.applyObstacle(d),
