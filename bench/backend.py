@@ -12,7 +12,8 @@ server with the same indexes, and a QoS 1 publish of each object event with bare
 payloads are built beforehand by the back end's own builders and lifecycle; the mean of a run before and one after
 the ingest runs), ``ingest_ratio`` and ``rest_p95_ms`` (GET /api/v1/events: a filtered page of 100 from a store of
 100,000). Losses are counted on both sides: ``ingest_lost`` (fixes or object events missing from the store after
-the runs), ``raw_lost`` (the same, plus publications not acknowledged). ``raw_side`` and ``ingest_side`` say what
+the runs), ``raw_lost`` (every document it inserted or upserted that is missing, plus publications not
+acknowledged). ``raw_side`` and ``ingest_side`` say what
 each side did.
 """
 
@@ -80,6 +81,7 @@ KEYS = (
     "rest_p50_ms",
     "rest_p95_ms",
     "ingest_lost",
+    "ingest_lost_by_kind",
     "raw_lost",
     "object_events_per_run",
     "events_per_run",
@@ -106,11 +108,13 @@ RAW_SIDE = (
 
 
 def event(i: int, rnd: random.Random) -> LocalizedObject:
-    """One synthetic localized object; times 50 ms apart, positions in a 0.1 degree square."""
+    """One synthetic fix, the first of its own track (so each makes a new object event, upserted and published:
+    the same work on both sides, whatever the wall clock); times 50 ms apart, positions in a 0.1 degree square."""
     asset = ASSETS[i % len(ASSETS)]
     return LocalizedObject(
         source=FixSource.DETECTION,
         object_id=f"d{i}",
+        tracked=True,
         asset=asset,
         camera="rgb",
         frame_seq=i,
@@ -198,30 +202,26 @@ def wait_stored(backend: Backend, target: float, timeout_s: float = 300) -> floa
 class RawBatch:
     """What the ingest writes and publishes for one batch of fixes."""
 
-    docs: list[dict[str, Any]]
+    streamed: list[dict[str, Any]]
+    """Documents that get a stream sequence number, in the order the ingest numbers them."""
+    inserts: dict[str, list[dict[str, Any]]]
+    """The same documents by collection (the ingest's ``apply`` inserts a collection at a time)."""
     updates: dict[str, list[UpdateOne]]
     publications: list[tuple[str, bytes]]
     event_ids: list[str]
+    fixes: int
 
 
-def lifecycle_settings(settings: BackendSettings) -> LifecycleSettings:
-    """The lifecycle the back end runs with these settings."""
-    return LifecycleSettings(
-        end_after_s=settings.event_end_after_s,
-        update_interval_s=settings.event_update_interval_s,
-        trajectory_interval_s=settings.event_trajectory_interval_s,
-        trajectory_max=settings.event_trajectory_max,
-    )
-
-
-def raw_batches(messages: list[LocalizedObject], settings: BackendSettings) -> list[RawBatch]:
-    """The ingest's writes and publications for these fixes, built with its own builders and lifecycle."""
-    lifecycle = Lifecycle(lifecycle_settings(settings), lambda: [])
+def raw_batches(messages: list[LocalizedObject], settings: BackendSettings, life: LifecycleSettings) -> list[RawBatch]:
+    """The ingest's writes and publications for these fixes, built with its own builders and a lifecycle with the
+    back end's settings ``life``, a batch of ``ingest_batch_max`` at a time."""
+    lifecycle = Lifecycle(life, lambda: [])
     out = []
     for k in range(0, len(messages), settings.ingest_batch_max):
         now = utc_now()
         writes = Writes()
-        for message in messages[k : k + settings.ingest_batch_max]:
+        chunk = messages[k : k + settings.ingest_batch_max]
+        for message in chunk:
             lifecycle.observe(message)
             writes.extend(event_store.localized_writes(message, now))
         outcome = lifecycle.take()
@@ -230,9 +230,12 @@ def raw_batches(messages: list[LocalizedObject], settings: BackendSettings) -> l
         updates: dict[str, list[UpdateOne]] = defaultdict(list)
         for collection, op in writes.updates:
             updates[collection].append(op)
+        inserts: dict[str, list[dict[str, Any]]] = defaultdict(list)
+        for collection, doc in writes.inserts + writes.streamed:
+            inserts[collection].append(doc)
         publications = [(topics.object_events(e.asset, e.camera), e.to_json()) for e in outcome.published]
-        docs = [doc for _, doc in writes.streamed]
-        out.append(RawBatch(docs, dict(updates), publications, list(outcome.stored)))
+        streamed = [doc for _, doc in writes.streamed]
+        out.append(RawBatch(streamed, dict(inserts), dict(updates), publications, list(outcome.stored), len(chunk)))
     return out
 
 
@@ -245,32 +248,35 @@ def raw_pipeline_rate(uri: str, mqtt_url: str, batches: list[RawBatch]) -> tuple
     host, port = mqtt_url.removeprefix("mqtt://").split(":")
     publisher = raw_client(host, int(port), f"bench-raw-{os.getpid()}", PUBLISH_INFLIGHT)
     infos = []
-    fixes = sum(len(b.docs) for b in batches)
     started = time.perf_counter()
     for batch in batches:
         counter = db[COUNTERS].find_one_and_update(
-            {"_id": STREAM}, {"$inc": {"value": len(batch.docs)}}, upsert=True, return_document=ReturnDocument.AFTER
+            {"_id": STREAM}, {"$inc": {"value": len(batch.streamed)}}, upsert=True, return_document=ReturnDocument.AFTER
         )
         if counter is None:
             raise RuntimeError("the sequence counter was not upserted")
-        first = int(counter["value"]) - len(batch.docs) + 1
-        for offset, doc in enumerate(batch.docs):
+        first = int(counter["value"]) - len(batch.streamed) + 1
+        for offset, doc in enumerate(batch.streamed):
             doc["seq"] = first + offset
         for collection, ops in batch.updates.items():
             db[collection].bulk_write(ops, ordered=False)
-        db[event_store.LOCALIZED].insert_many(batch.docs, ordered=False)
+        for collection, docs in batch.inserts.items():
+            db[collection].insert_many(docs, ordered=False)
         infos += [publisher.publish(topic, payload, qos=1) for topic, payload in batch.publications]
     for info in infos:
         info.wait_for_publish(60)
     elapsed = time.perf_counter() - started
-    events = len({event_id for b in batches for event_id in b.event_ids})
+    expected: dict[str, int] = defaultdict(int)
+    for batch in batches:
+        for collection, docs in batch.inserts.items():
+            expected[collection] += len(docs)
     lost = sum(not info.is_published() for info in infos)
-    lost += fixes - db[event_store.LOCALIZED].count_documents({})
-    lost += events - db[OBJECT_EVENTS].count_documents({})
+    lost += sum(n - db[collection].count_documents({}) for collection, n in expected.items())
+    lost += len({event_id for b in batches for event_id in b.event_ids}) - db[OBJECT_EVENTS].count_documents({})
     close(publisher)
     client.drop_database("bench_raw")
     client.close()
-    return fixes / elapsed, lost
+    return sum(b.fixes for b in batches) / elapsed, lost
 
 
 def measure_live(backend: Backend, url: str, count: int) -> float:
@@ -383,10 +389,11 @@ def main() -> int:
         client: MongoClient[dict[str, Any]] = MongoClient(uri)
         client.drop_database("bench_ingest")
         client.close()
+        backend = Backend(settings, BusSettings(url=mqtt_url))
         rnd = random.Random(9)
-        batches = raw_batches([event(i, rnd) for i in range(args.events)], settings)
+        batches = raw_batches([event(i, rnd) for i in range(args.events)], settings, backend.lifecycle.settings)
         raw_before, lost_before = raw_pipeline_rate(uri, mqtt_url, batches)
-        backend = Backend(settings, BusSettings(url=mqtt_url)).start()
+        backend.start()
         if not backend.bus.wait_connected(10):
             raise RuntimeError("back end did not connect to the broker")
         live_rate = measure_live(backend, mqtt_url, args.events)
@@ -395,7 +402,7 @@ def main() -> int:
         raw_after, lost_after = raw_pipeline_rate(uri, mqtt_url, batches)
         raw = (raw_before + raw_after) / 2  # the machine's load drifts: compare with raw runs on both sides
         fixes, object_events = stored_counts(uri, "bench_ingest")
-        ingest_lost = 2 * args.events - fixes + 2 * args.events - object_events
+        ingest_lost_by_kind = {"fixes": 2 * args.events - fixes, "object_events": 2 * args.events - object_events}
         total = fill(uri, "bench_ingest", args.store)
         backend = Backend(settings, BusSettings(url=mqtt_url)).start()
         server_http = HttpServer(backend.app, settings).start()
@@ -412,7 +419,8 @@ def main() -> int:
         "ingest_drain_ratio": round(drain_rate / raw, 3),
         "rest_p50_ms": round(p50, 2),
         "rest_p95_ms": round(p95, 2),
-        "ingest_lost": ingest_lost,
+        "ingest_lost": sum(ingest_lost_by_kind.values()),
+        "ingest_lost_by_kind": ingest_lost_by_kind,
         "raw_lost": lost_before + lost_after,
         "object_events_per_run": sum(len(b.event_ids) for b in batches),
         "events_per_run": args.events,

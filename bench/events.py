@@ -76,6 +76,7 @@ def fix(obj: int, frame: int, *, capture: datetime | None = None, lon: float | N
     return LocalizedObject(
         source=FixSource.DETECTION,
         object_id=f"t{obj}",
+        tracked=True,
         asset="uav1",
         camera=f"c{obj % 4}",
         frame_seq=frame,
