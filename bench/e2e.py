@@ -1,11 +1,12 @@
 """Capture to browser on the stack ``make demo`` starts: fixes on the map, boxes over the video, the first frame.
 
-Starts ``python -m services.stack`` with the demo's defaults (only ports, the run folder and the admin password
-differ), logs in to the workstation in headless Chromium as the officer would, and picks the first camera in the
-``#camera-select`` menu (after choosing none, so the video starts from nothing even where the workstation already
-shows a camera). An observer the benchmark adds to the page watches the DOM, where each marker glyph and each box
-the video overlay lists carries its object id and the capture time of what it shows, and stamps each change on the
-next animation frame; a ``requestVideoFrameCallback`` on the video element stamps each presented frame.
+Starts ``python -m services.stack`` with the demo's defaults (only ports and the run folder differ), logs in to the
+workstation in headless Chromium with the login the back end prints, as the officer would, and picks the first
+camera in the ``#camera-select`` menu (after choosing none, so the video starts from nothing even where the
+workstation already shows a camera). An observer the benchmark adds to the page watches the DOM, where each
+marker glyph, event-list row and box the video overlay lists carries its object id and the capture time of what
+it shows, and stamps each change on the next animation frame; a ``requestVideoFrameCallback`` on the video
+element stamps each presented frame.
 
 The window opens once the video plays and the first fix is in the list, and stays open ``--seconds``; fixes
 captured in it count, however late they are drawn (the page is watched until it has drawn nothing new for 2 s).
@@ -181,7 +182,7 @@ def settle(page: Any) -> None:
 def login(page: Any, stack: RunningStack) -> str:
     """Log in through the workstation's form; returns the session token the page holds."""
     page.goto(stack.url + "/")
-    page.fill("#login-user", "admin")
+    page.fill("#login-user", stack.username)
     page.fill("#login-pass", stack.password)
     with page.expect_response(lambda r: r.url.endswith("/api/v1/auth/login")) as response:
         page.click("#login-submit")

@@ -1,9 +1,11 @@
-"""``python -m services.stack`` as ``make demo`` starts it, on free ports and a temporary run folder."""
+"""``python -m services.stack`` as ``make demo`` starts it, on free ports and a temporary run folder; the admin's
+login is the one the back end prints."""
 
 from __future__ import annotations
 
 import contextlib
 import os
+import re
 import signal
 import subprocess
 import sys
@@ -18,17 +20,20 @@ from bench.support.polling import wait_until
 from services.stack.servers import free_port
 
 ROOT = Path(__file__).resolve().parents[2]
-ADMIN_PASSWORD = "bench-stack-admin-pass-9"
+UNSET = ("INUS_BACKEND_ADMIN_PASSWORD", "INUS_BACKEND_ADMIN_PASSWORD_FILE", "MQTT_URL", "MONGO_URI", "INUS_MODE")
+"""Settings of the calling environment that would make the stack differ from the demo's."""
+WORKSTATION_LINE = re.compile(r"INUS workstation: (\S+)  login: (\S+) / (\S+)$")
 
 
 @dataclass
 class RunningStack:
-    """The stack's workstation URL, the admin's password and the stack's output so far."""
+    """The stack's workstation URL, the admin's login (as printed) and the stack's output so far."""
 
     url: str
-    password: str
     process: subprocess.Popen[str]
     lines: list[str] = field(default_factory=list)
+    username: str = ""
+    password: str = ""
 
     def tail(self, n: int = 40) -> str:
         """The last lines of the stack's output."""
@@ -51,14 +56,17 @@ def _healthy(stack: RunningStack) -> bool:
         return False
 
 
+def _login_line(stack: RunningStack) -> re.Match[str] | None:
+    return next((m for line in list(stack.lines) if (m := WORKSTATION_LINE.search(line))), None)
+
+
 @contextlib.contextmanager
 def demo_stack(run_dir: Path, timeout_s: float = 300.0) -> Iterator[RunningStack]:
-    """The demo's defaults; only the ports, the run folder and the admin password are set here."""
+    """The demo's defaults; only the ports and the run folder are set here."""
     port = free_port()
     env = {
-        **os.environ,
+        **{k: v for k, v in os.environ.items() if k not in UNSET},
         "INUS_BACKEND_PORT": str(port),
-        "INUS_BACKEND_ADMIN_PASSWORD": ADMIN_PASSWORD,
         "INUS_STACK_MQTT_PORT": "0",
         "INUS_STACK_MONGO_PORT": "0",
         "INUS_INGEST_WHEP_PORT": str(free_port()),
@@ -74,11 +82,15 @@ def demo_stack(run_dir: Path, timeout_s: float = 300.0) -> Iterator[RunningStack
         text=True,
         start_new_session=True,
     )
-    stack = RunningStack(f"http://127.0.0.1:{port}", ADMIN_PASSWORD, process)
+    stack = RunningStack(f"http://127.0.0.1:{port}", process)
     threading.Thread(target=_read, args=(process, stack.lines), daemon=True).start()
     try:
         if not wait_until(lambda: _healthy(stack), timeout=timeout_s, step=0.5):
             raise RuntimeError(f"the back end was not healthy after {timeout_s:g} s:\n" + stack.tail())
+        printed = wait_until(lambda: _login_line(stack), timeout=10, step=0.2)
+        if printed is None:
+            raise RuntimeError("the back end printed no workstation line:\n" + stack.tail())
+        stack.username, stack.password = printed[2], printed[3]
         yield stack
     finally:
         os.killpg(process.pid, signal.SIGTERM)
