@@ -50,6 +50,7 @@ from aiortc.codecs.base import Decoder  # noqa: E402
 from aiortc.jitterbuffer import JitterFrame  # noqa: E402
 from av.frame import Frame  # noqa: E402
 
+from bench.support.browser import CHROMIUM_ARGS, require_chromium  # noqa: E402
 from bench.support.servers import local_mosquitto  # noqa: E402
 from services.ingest.alignment import PoseBuffer  # noqa: E402
 from services.ingest.analysis import AnalysisPublisher, Captured  # noqa: E402
@@ -96,16 +97,6 @@ QUICK = Sizes(decode_frames=30, viewer_window_s=0.5, settle_s=0.5, glass_s=2.0)
 BITS = 32
 SQUARE = 24
 ORIGIN_XY = (16, 16)
-CHROMIUM = "/usr/bin/chromium"
-CHROMIUM_ARGS = [
-    "--no-sandbox",
-    "--disable-gpu",
-    "--disable-background-networking",
-    "--disable-component-update",
-    "--disable-sync",
-    "--no-first-run",
-    "--autoplay-policy=no-user-gesture-required",
-]
 
 
 # --- a camera whose frames carry their capture time ----------------------------------------------
@@ -422,7 +413,7 @@ def glass_to_glass(origin: str, url: str, seconds: float) -> dict[str, Any]:
     from playwright.sync_api import sync_playwright
 
     with sync_playwright() as p:
-        browser = p.chromium.launch(executable_path=CHROMIUM, args=CHROMIUM_ARGS)
+        browser = p.chromium.launch(executable_path=require_chromium(), args=CHROMIUM_ARGS)
         page = browser.new_page(viewport={"width": WIDTH, "height": HEIGHT})
         page.goto(origin + "/")
         t0 = time.monotonic()
