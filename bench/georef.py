@@ -28,6 +28,7 @@ import sys
 import tempfile
 from collections.abc import Callable
 from pathlib import Path
+from typing import Any
 
 ROOT = Path(__file__).resolve().parents[1]
 if str(ROOT) not in sys.path:
@@ -156,13 +157,13 @@ def _calibration(folder: Path, spec: CameraSpec) -> Path:
     return path
 
 
-def _summary(argv: list[str]) -> dict[str, object]:
+def _summary(argv: list[str]) -> dict[str, Any]:
     out, err = io.StringIO(), io.StringIO()
     code = georef(argv, out, err)
     if code not in (0, 1):
         raise RuntimeError(f"inus georef {' '.join(argv)} exited {code}: {err.getvalue()}")
     last = out.getvalue().strip().splitlines()[-1]
-    summary: dict[str, object] = json.loads(last)["summary"]
+    summary: dict[str, Any] = json.loads(last)["summary"]
     return summary
 
 

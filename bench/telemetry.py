@@ -110,7 +110,7 @@ def _sample(s: float, corners: bool = False) -> Telemetry:
         gimbal=GimbalAttitude(yaw_deg=10.0, pitch_deg=-45.0, roll_deg=0.0, frame=AngleFrame.PLATFORM),
         camera=CameraState(hfov_deg=48.0, vfov_deg=27.0),
         velocity=VelocityNED(north=1.0, east=12.0, down=0.1),
-        **extra,  # type: ignore[arg-type]
+        **extra,
     )
 
 

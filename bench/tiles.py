@@ -124,7 +124,9 @@ def percentile(values: list[float], q: float) -> float:
 
 def tile_images(rng: np.random.Generator) -> Iterator[bytes]:
     """Endless distinct orthophoto-like 256 px JPEG tiles (smooth terrain plus fine texture), about 30 KB each."""
-    coarse = cv2.resize(rng.uniform(40, 200, (32, 32, 3)).astype(np.float32), (1024, 1024), cv2.INTER_CUBIC)
+    coarse = cv2.resize(
+        rng.uniform(40, 200, (32, 32, 3)).astype(np.float32), (1024, 1024), interpolation=cv2.INTER_CUBIC
+    )
     while True:
         x, y = (int(v) for v in rng.integers(0, 1024 - 256, 2))
         img = coarse[y : y + 256, x : x + 256] + rng.normal(0, 18, (256, 256, 3)).astype(np.float32)
