@@ -168,8 +168,8 @@ def test_track_ids_differ_between_cameras_assets_restarts_and_instances() -> Non
 
 
 def test_detections_of_an_earlier_frame_than_the_last_are_left() -> None:
-    service = TrackingService(TrackingSettings(mot={"confirm_hits": 1}))  # each accepted frame publishes
     t0 = datetime(2026, 1, 1, tzinfo=UTC)
+    service = TrackingService(TrackingSettings(mot={"confirm_hits": 1}), wall=t0.timestamp)  # each frame publishes
 
     def detections(seq: int, seconds: float) -> Detections:
         ref = FrameRef(
