@@ -58,6 +58,20 @@ STABLE_S = 10.0
 """The drain ends once the back end has nothing pending and the store gained nothing for this long."""
 STATUS_INTERVAL_S = 2.0
 STARTED = re.compile(r"(?:started|restarted) (?P<name>[A-Za-z0-9_-]+) \(pid (?P<pid>\d+)")
+KEYS = (
+    "lag_p99_s",
+    "lag_slope_s_per_min",
+    "dropped_stale",
+    "lost_accepted",
+    "dropped_by_service",
+    "fixes_measured",
+    "fixes_published",
+    "drained",
+    "duration_s",
+    "cameras",
+    "quick",
+)
+"""The keys of the JSON object this bench prints."""
 
 
 def _parse_time(value: Any) -> datetime:
