@@ -28,6 +28,7 @@ import sys
 import tempfile
 from collections.abc import Callable
 from pathlib import Path
+from typing import Any
 
 ROOT = Path(__file__).resolve().parents[1]
 if str(ROOT) not in sys.path:
@@ -71,6 +72,26 @@ CASES: dict[str, tuple[TelemetryNoise, Perturb | None]] = {
     "azimuth_offset": (TelemetryNoise(rate_hz=RATE_HZ), _gimbal_yaw(lambda yaw: yaw + 2.0)),
     "azimuth_sign": (TelemetryNoise(rate_hz=RATE_HZ), _gimbal_yaw(lambda yaw: -yaw)),
 }
+GROUNDS = ("dem", "reported")
+KEYS = (
+    *(f"{case}_samples" for case in CASES),
+    *(
+        f"{case}_{ground}_{name}"
+        for case in CASES
+        for ground in GROUNDS
+        for name in (
+            "centre_median_pct",
+            "centre_max_pct",
+            "corner_median_pct",
+            "corner_max_pct",
+            "georeferenced",
+            "self_consistency_median_m",
+        )
+    ),
+    "goal_consistent_centre_median_pct",
+    "quick",
+)
+"""The keys of the JSON object this bench prints."""
 
 
 def write_stream(path: Path, seconds: float, noise: TelemetryNoise, perturb: Perturb | None) -> int:
@@ -136,13 +157,13 @@ def _calibration(folder: Path, spec: CameraSpec) -> Path:
     return path
 
 
-def _summary(argv: list[str]) -> dict[str, object]:
+def _summary(argv: list[str]) -> dict[str, Any]:
     out, err = io.StringIO(), io.StringIO()
     code = georef(argv, out, err)
     if code not in (0, 1):
         raise RuntimeError(f"inus georef {' '.join(argv)} exited {code}: {err.getvalue()}")
     last = out.getvalue().strip().splitlines()[-1]
-    summary: dict[str, object] = json.loads(last)["summary"]
+    summary: dict[str, Any] = json.loads(last)["summary"]
     return summary
 
 
