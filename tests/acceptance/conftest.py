@@ -1,7 +1,8 @@
 """The shipped stack as a user starts it (``python -m services.stack``, what ``make demo`` runs) and Chromium.
 
-One stack serves the whole session; each test file gets its own logged-in page. Only ports and the run folder
-differ from ``make demo``: the admin logs in with the password the back end prints.
+One stack serves the whole package (torn down before the rest of the suite runs); each test file gets its own
+logged-in page. Only ports and the run folder differ from ``make demo``: the admin logs in with the password the
+back end prints.
 """
 
 from __future__ import annotations
@@ -69,7 +70,7 @@ def pytest_collection_modifyitems(items: list[pytest.Item]) -> None:
         items[i] = item
 
 
-@pytest.fixture(scope="session")
+@pytest.fixture(scope="package")
 def stack(tmp_path_factory: pytest.TempPathFactory) -> Iterator[Stack]:
     """``python -m services.stack`` on free ports; the admin's login read from the line the back end prints."""
     port = free_port()
@@ -121,7 +122,7 @@ def stack(tmp_path_factory: pytest.TempPathFactory) -> Iterator[Stack]:
         print(f"\nstack output: {log}")
 
 
-@pytest.fixture(scope="session")
+@pytest.fixture(scope="package")
 def shots(tmp_path_factory: pytest.TempPathFactory) -> Path:
     """Where screenshots go: $INUS_ACCEPTANCE_SHOTS, else a folder of the pytest run (printed)."""
     given = os.environ.get("INUS_ACCEPTANCE_SHOTS")
@@ -131,7 +132,7 @@ def shots(tmp_path_factory: pytest.TempPathFactory) -> Path:
     return path
 
 
-@pytest.fixture(scope="session")
+@pytest.fixture(scope="package")
 def browser() -> Iterator[Any]:
     """Headless Debian Chromium through Playwright."""
     if shutil.which(CHROMIUM) is None:

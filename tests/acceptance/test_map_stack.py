@@ -164,8 +164,9 @@ def zone_alerts(stack: Stack, zone_id: str) -> dict[str, dict[str, Any]]:
 
 
 def test_a_kml_zone_imported_alerts_like_the_same_zone_drawn_by_hand(stack: Stack, page: Any, tmp_path: Path) -> None:
-    seen = wait_until(lambda: vehicles_seen(stack, 1), timeout=420, step=3.0)
-    assert seen, "the UAV's camera localized no vehicles"
+    # around what the fixed mast camera sees: people keep walking through its view, where the UAV flies on
+    seen = wait_until(lambda: stack.api("/api/v1/objects?asset=mast1&limit=20")["items"], timeout=420, step=3.0)
+    assert seen, "the mast camera localized no object"
     p = seen[0]["position"]
     go_to(page, f"{p['lat']:.6f}, {p['lon']:.6f}")
     page.wait_for_selector(".search-result", timeout=10_000)
