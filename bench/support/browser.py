@@ -1,4 +1,4 @@
-"""Debian's Chromium, headless, as the browser benchmarks drive it through Playwright."""
+"""Debian's Chromium, headless, as the browser benchmarks and tests drive it through Playwright."""
 
 from __future__ import annotations
 

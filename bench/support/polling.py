@@ -1,4 +1,4 @@
-"""Waiting for something to happen, without fixed sleeps."""
+"""Waiting for something to happen, without fixed sleeps (benchmarks and tests alike)."""
 
 from __future__ import annotations
 

@@ -23,10 +23,10 @@ from typing import Any
 
 import pytest
 
+from bench.support.browser import CHROMIUM, CHROMIUM_ARGS
+from bench.support.polling import wait_until
 from services.stack.servers import free_port
 from tests.acceptance.shipped import Stack
-from tests.e2e.harness import CHROMIUM, CHROMIUM_ARGS
-from tests.polling import wait_until
 
 ROOT = Path(__file__).resolve().parents[2]
 WORKSTATION_LINE = re.compile(r"INUS workstation: (\S+)  login: (\S+) / (\S+)$")

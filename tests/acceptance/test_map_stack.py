@@ -22,11 +22,11 @@ import numpy as np
 import pytest
 from pyproj import Transformer
 
+from bench.support.polling import wait_until
 from services.backend.overlays.features import Feature
 from services.backend.overlays.kml import read_kml, write_kml
 from services.sim.world.texture import ALBEDO_BGR, Material
 from tests.acceptance.shipped import Stack
-from tests.polling import wait_until
 
 pytestmark = [pytest.mark.slow, pytest.mark.browser, pytest.mark.timeout(900)]
 

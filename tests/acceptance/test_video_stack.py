@@ -14,9 +14,9 @@ from typing import Any
 
 import pytest
 
+from bench.support.polling import wait_until
 from tests.acceptance.shipped import Stack
 from tests.e2e.observe import marker_centre, overlay_items, video_state
-from tests.polling import wait_until
 
 pytestmark = [pytest.mark.slow, pytest.mark.browser, pytest.mark.timeout(600)]
 

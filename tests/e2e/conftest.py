@@ -10,10 +10,11 @@ from typing import Any
 
 import pytest
 
+from bench.support.browser import CHROMIUM, CHROMIUM_ARGS
 from shared.contracts import topics
 from shared.contracts.base import Message
 from tests.e2e import messages as m
-from tests.e2e.harness import CHROMIUM, CHROMIUM_ARGS, WEBUI_DIST, Platform, artifacts_dir, start_platform
+from tests.e2e.harness import WEBUI_DIST, Platform, artifacts_dir, start_platform
 from tests.e2e.observe import RENDER_OBSERVER
 from tests.fixtures.mosquitto import DevBroker
 

@@ -32,17 +32,6 @@ from tests.fixtures.mqtt import Probe
 
 logger = logging.getLogger(__name__)
 
-CHROMIUM = "/usr/bin/chromium"
-CHROMIUM_ARGS = [
-    "--no-sandbox",
-    "--disable-gpu",
-    "--disable-background-networking",
-    "--disable-component-update",
-    "--disable-sync",
-    "--no-first-run",
-    "--disable-quic",
-    "--autoplay-policy=no-user-gesture-required",
-]
 WEBUI_DIST = REPO_ROOT / "webui" / "dist"
 ADMIN_PASSWORD = "e2e-admin-password-1"
 PASSWORDS = {"officer": "e2e-watch-keeper-pass-2", "viewer": "e2e-onlooker-pass-3"}

@@ -16,12 +16,12 @@ import pytest
 from pygeomag import GeoMag
 from pyproj import Geod, Transformer
 
+from bench.support.polling import wait_until
 from tests.e2e import messages as m
 from tests.e2e.conftest import login
 from tests.e2e.harness import FAST, Platform, start_platform
 from tests.fixtures import tilesets
 from tests.fixtures.mosquitto import DevBroker
-from tests.polling import wait_until
 
 pytestmark = pytest.mark.browser
 

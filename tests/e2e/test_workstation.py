@@ -10,6 +10,7 @@ from typing import Any
 
 import pytest
 
+from bench.support.polling import wait_until
 from shared.contracts import topics
 from shared.contracts.assets import Availability, ServiceStatus
 from shared.contracts.base import new_id, utc_now
@@ -19,7 +20,6 @@ from tests.e2e import messages as m
 from tests.e2e.conftest import ASSET, CAMERA, OFFLINE_ASSET, Session
 from tests.e2e.harness import Platform
 from tests.e2e.observe import map_centre, marker_centre, overlay_items, renders, video_state
-from tests.polling import wait_until
 
 pytestmark = pytest.mark.browser
 

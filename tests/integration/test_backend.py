@@ -16,6 +16,7 @@ from typing import Any
 import pytest
 from pymongo import MongoClient
 
+from bench.support.polling import wait_until
 from services.backend.config import BackendSettings
 from services.backend.service import Backend
 from shared.bus import Bus, BusSettings, Delivery
@@ -32,7 +33,6 @@ from shared.contracts.tracks import TrackState, TrackUpdate
 from shared.contracts.usv import Obstacle, ObstacleReport, ObstacleSize
 from shared.staleness import Staleness
 from tests.fixtures.mosquitto import SecuredBroker
-from tests.polling import wait_until
 
 ADMIN_PASSWORD = "integration-admin-pass-42"
 PASSWORD = "long-enough-password-7"

@@ -21,6 +21,7 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 from pymongo import MongoClient
 
+from bench.support.polling import wait_until
 from services.backend.app import MAX_BODY_BYTES, route_specs
 from services.backend.config import BackendSettings
 from services.backend.http.routing import RouteSpec
@@ -33,7 +34,6 @@ from shared.contracts.commands import ZoomCommand
 from shared.contracts.examples import COMMAND_EXAMPLES, EXAMPLES
 from shared.contracts.topics import CommandKind, TopicKind
 from tests.fixtures.mosquitto import SecuredBroker, start_dev_broker
-from tests.polling import wait_until
 
 ADMIN_PASSWORD = "abuse-admin-password-61"
 OWNER_PASSWORD = "tangerine-orbit-password-5"

@@ -10,6 +10,7 @@ from typing import Any
 
 import pytest
 
+from bench.support.polling import wait_until
 from services.backend.config import BackendSettings
 from services.backend.service import Backend
 from services.backend.store.assets import status_writes
@@ -24,7 +25,6 @@ from shared.contracts.examples import EXAMPLES
 from shared.contracts.localization import LocalizedObject
 from shared.contracts.topics import TopicKind
 from tests.fixtures.mosquitto import SecuredBroker
-from tests.polling import wait_until
 
 PASSWORD = "outage-admin-password-3"
 

@@ -21,6 +21,7 @@ import aiohttp
 import numpy as np
 import pytest
 
+from bench.support.polling import wait_until
 from services.backend.config import BackendSettings
 from services.backend.server import HttpServer
 from services.backend.service import Backend
@@ -33,7 +34,6 @@ from shared.contracts.assets import AssetKind, AssetStatus, Availability, Camera
 from tests.fixtures.mosquitto import DevBroker
 from tests.fixtures.mqtt import Probe
 from tests.integration.test_ingest_whep import Viewer
-from tests.polling import wait_until
 from tests.unit.ingest.ingest_media import frame_image
 
 ADMIN_PASSWORD = "proxy-admin-password-71"

@@ -14,6 +14,7 @@ import paho.mqtt.client as mqtt
 import pytest
 from paho.mqtt.enums import CallbackAPIVersion
 
+from bench.support.polling import wait_until
 from services.stack.servers import find_mosquitto, free_port, port_open
 from shared.bus import Bus, BusSettings, Delivery, TransientError
 from shared.contracts import topics
@@ -26,7 +27,6 @@ from shared.contracts.frames import FrameHeader
 from shared.contracts.telemetry import Telemetry, TelemetrySource
 from shared.contracts.topics import TopicKind
 from tests.fixtures.mosquitto import DevBroker
-from tests.polling import wait_until
 
 pytestmark = pytest.mark.broker
 

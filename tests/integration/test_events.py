@@ -18,6 +18,7 @@ import cv2
 import numpy as np
 import pytest
 
+from bench.support.polling import wait_until
 from services.backend.config import BackendSettings
 from services.backend.service import Backend
 from shared.bus import Bus, BusSettings, Delivery
@@ -30,7 +31,6 @@ from shared.contracts.frames import FrameHeader
 from shared.contracts.localization import FixSource, LocalizedObject
 from shared.contracts.topics import TopicKind
 from tests.fixtures.mosquitto import SecuredBroker
-from tests.polling import wait_until
 
 ADMIN_PASSWORD = "events-admin-pass-42"
 PASSWORD = "long-enough-password-7"

@@ -17,6 +17,7 @@ import paho.mqtt.client as mqtt
 import pytest
 from paho.mqtt.enums import CallbackAPIVersion
 
+from bench.support.polling import wait_until
 from services.backend.config import BackendSettings
 from services.backend.lifecycle.engine import Lifecycle, LifecycleSettings
 from services.backend.service import Backend
@@ -33,7 +34,6 @@ from shared.contracts.localization import FixSource, LocalizedObject, Uncertaint
 from shared.contracts.telemetry import Telemetry, TelemetrySource
 from shared.contracts.usv import Obstacle, ObstacleReport, ObstacleSize
 from tests.fixtures.mosquitto import DevBroker, SecuredBroker
-from tests.polling import wait_until
 from tests.unit.events.cot_schema import InvalidCot, Parsed, parse_cot
 
 T0 = datetime(2026, 3, 1, 10, 0, 0, tzinfo=UTC)

@@ -10,6 +10,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from bench.support.polling import wait_until
 from services.ingest.ingest_file_cli import run
 from shared.bus import BusSettings
 from shared.contracts.assets import Availability
@@ -23,7 +24,6 @@ from shared.protocols.klv_telemetry import telemetry_to_local_set
 from shared.protocols.st0601 import encode_local_set
 from tests.fixtures.mosquitto import DevBroker
 from tests.integration.test_ingest_service import Watcher
-from tests.polling import wait_until
 from tests.unit.ingest.ingest_media import T0, flight, frame_image, write_tlog, write_video, yaw_error
 
 pytestmark = pytest.mark.broker

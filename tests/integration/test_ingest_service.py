@@ -13,6 +13,7 @@ import cv2
 import numpy as np
 import pytest
 
+from bench.support.polling import wait_until
 from services.ingest.assets_loader import parse_assets
 from services.ingest.config import IngestSettings
 from services.ingest.service import IngestService
@@ -25,7 +26,6 @@ from shared.contracts.frames import FrameHeader, FrameRef, PoseQuality
 from shared.contracts.telemetry import Telemetry
 from shared.protocols.mavlink_encode import MavlinkEncoder
 from tests.fixtures.mosquitto import DevBroker
-from tests.polling import wait_until
 from tests.unit.ingest.ingest_media import T0, flight, hfov, write_images, write_tlog, write_video, yaw_error
 
 pytestmark = pytest.mark.broker

@@ -16,6 +16,7 @@ from typing import Any
 import mapbox_vector_tile
 import pytest
 
+from bench.support.polling import wait_until
 from services.backend.config import BackendSettings
 from services.backend.overlays.kml import read_kml
 from services.backend.service import Backend
@@ -27,7 +28,6 @@ from shared.contracts.localization import FixSource, LocalizedObject
 from shared.contracts.topics import TopicKind
 from tests.fixtures import tilesets
 from tests.fixtures.mosquitto import DevBroker
-from tests.polling import wait_until
 
 ADMIN_PASSWORD = "map-admin-password-42"
 PASSWORD = "long-enough-password-7"

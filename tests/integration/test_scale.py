@@ -26,6 +26,7 @@ import numpy as np
 import pytest
 from pymongo import MongoClient
 
+from bench.support.polling import wait_until
 from services.backend.config import BackendSettings
 from services.backend.service import Backend
 from services.detection.config import CameraDetection, DetectionSettings
@@ -47,7 +48,6 @@ from shared.contracts.frames import FrameHeader, FrameRef
 from shared.contracts.localization import LocalizedObject
 from shared.contracts.topics import TopicKind
 from tests.fixtures.mosquitto import SecuredBroker, start_secured_broker
-from tests.polling import wait_until
 
 WIDTH, HEIGHT = 160, 128
 

@@ -11,6 +11,7 @@ from pathlib import Path
 
 import pytest
 
+from bench.support.polling import wait_until
 from shared.bus import Bus, BusSettings, Delivery
 from shared.contracts import topics
 from shared.contracts.assets import AssetStatus, Availability
@@ -18,7 +19,6 @@ from shared.contracts.commands import AckStatus, CommandAck, ZoomCommand
 from shared.contracts.frames import FrameHeader
 from shared.contracts.telemetry import Telemetry
 from tests.fixtures.mosquitto import DevBroker
-from tests.polling import wait_until
 
 pytestmark = pytest.mark.slow
 ROOT = Path(__file__).resolve().parents[2]

@@ -12,6 +12,7 @@ from typing import Any
 
 import pytest
 
+from bench.support.polling import wait_until
 from services.backend.config import BackendSettings
 from services.backend.service import Backend
 from services.localization.service import LocalizationService
@@ -23,7 +24,6 @@ from shared.bus import Bus, BusSettings, Delivery
 from shared.contracts import topics
 from shared.contracts.detections import Detections
 from tests.fixtures.mosquitto import SecuredBroker, start_secured_broker
-from tests.polling import wait_until
 from tests.unit.localization import loc_builders as b
 
 ADMIN_PASSWORD = "identities-admin-pass-42"
@@ -69,7 +69,9 @@ class Pipeline:
 
     def tracking(self, cameras: list[str], instance: str) -> Bus:
         bus = self.bus("tracking", instance)
-        subscribe_tracking(TrackingService(TrackingSettings(instance=instance, cameras=cameras)), bus)
+        # the frames were captured at T0: the services' staleness budgets read that as their present
+        service = TrackingService(TrackingSettings(instance=instance, cameras=cameras), wall=b.T0.timestamp)
+        subscribe_tracking(service, bus)
         return self.start(bus)
 
     def keep(self, delivery: Delivery) -> None:
@@ -126,7 +128,7 @@ def test_track_ids_are_unique_across_cameras_and_restarts_and_reach_the_officer_
 ) -> None:
     loc = pipeline.bus("localization", "id-loc")
     settings = b.settings(pipeline.folder, share_group=f"id{uuid.uuid4().hex[:6]}", detections_from="tracked")
-    subscribe_localization(LocalizationService(settings, loc.publish), loc)
+    subscribe_localization(LocalizationService(settings, loc.publish, wall=b.T0.timestamp), loc)
     reader = pipeline.bus("localization", "id-reader")
     reader.subscribe(topics.Filters.TRACKED, pipeline.keep)
     camera_feed = pipeline.bus("detection", "id-det")

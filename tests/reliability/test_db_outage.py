@@ -28,6 +28,7 @@ import paho.mqtt.client as mqtt
 import pytest
 from pymongo import MongoClient
 
+from bench.support.polling import wait_until
 from services.stack.servers import free_port
 from shared.bus import Bus, BusSettings
 from shared.contracts import topics
@@ -35,7 +36,6 @@ from shared.contracts.base import new_id
 from shared.contracts.examples import EXAMPLES
 from shared.contracts.localization import LocalizedObject
 from shared.contracts.topics import TopicKind
-from tests.polling import wait_until
 from tests.reliability.servers import RestartableBroker, RestartableNx, acked
 
 pytestmark = [pytest.mark.slow, pytest.mark.broker, pytest.mark.mongo, pytest.mark.timeout(240)]
