@@ -90,6 +90,8 @@ def demo_stack(run_dir: Path, timeout_s: float = 300.0) -> Iterator[RunningStack
         printed = wait_until(lambda: _login_line(stack), timeout=10, step=0.2)
         if printed is None:
             raise RuntimeError("the back end printed no workstation line:\n" + stack.tail())
+        if printed[1] != stack.url:
+            raise RuntimeError(f"the back end printed {printed[1]}, not the workstation's {stack.url}")
         stack.username, stack.password = printed[2], printed[3]
         yield stack
     finally:

@@ -9,12 +9,7 @@ from __future__ import annotations
 
 import json
 import os
-import re
 import shutil
-import signal
-import subprocess
-import sys
-import threading
 import urllib.error
 import urllib.request
 from collections.abc import Iterator
@@ -24,41 +19,13 @@ from typing import Any
 import pytest
 
 from bench.support.browser import CHROMIUM, CHROMIUM_ARGS
-from bench.support.polling import wait_until
-from services.stack.servers import free_port
+from bench.support.stack import demo_stack
 from tests.acceptance.shipped import Stack
 
-ROOT = Path(__file__).resolve().parents[2]
-WORKSTATION_LINE = re.compile(r"INUS workstation: (\S+)  login: (\S+) / (\S+)$")
-"""The one line the back end prints for a person: the workstation's URL and the admin's login."""
 FIRST = "test_video_stack.py"
 """Run first on the fresh stack: the officer's first look (the other files leave zones, layers and alerts)."""
 READY_S = 60.0
 """Readiness: from the login click to the workstation's ready state (a loaded machine loads its lists slowly)."""
-UNSET = ("INUS_BACKEND_ADMIN_PASSWORD", "INUS_BACKEND_ADMIN_PASSWORD_FILE", "MQTT_URL", "MONGO_URI", "INUS_MODE")
-"""What a fresh shell does not have: the stack starts its own servers and generates the admin's password."""
-
-
-def _read(process: subprocess.Popen[str], lines: list[str]) -> None:
-    assert process.stdout is not None
-    for line in process.stdout:
-        lines.append(line.rstrip())
-
-
-def _login_line(s: Stack) -> re.Match[str] | None:
-    if s.process.poll() is not None:
-        raise AssertionError("the stack exited:\n" + "\n".join(s.lines[-40:]))
-    return next((m for line in list(s.lines) if (m := WORKSTATION_LINE.search(line))), None)
-
-
-def _healthy(s: Stack) -> bool:
-    if s.process.poll() is not None:
-        raise AssertionError("the stack exited:\n" + "\n".join(s.lines[-40:]))
-    try:
-        with urllib.request.urlopen(s.url + "/health", timeout=5) as res:
-            return res.status == 200
-    except (urllib.error.URLError, OSError):
-        return False
 
 
 def pytest_collection_modifyitems(items: list[pytest.Item]) -> None:
@@ -73,52 +40,22 @@ def pytest_collection_modifyitems(items: list[pytest.Item]) -> None:
 @pytest.fixture(scope="package")
 def stack(tmp_path_factory: pytest.TempPathFactory) -> Iterator[Stack]:
     """``python -m services.stack`` on free ports; the admin's login read from the line the back end prints."""
-    port = free_port()
     run_dir = tmp_path_factory.mktemp("stack")
-    env = {k: v for k, v in os.environ.items() if k not in UNSET}
-    env.update(
-        {
-            "INUS_BACKEND_PORT": str(port),
-            "INUS_STACK_MQTT_PORT": "0",
-            "INUS_STACK_MONGO_PORT": "0",
-            "INUS_INGEST_WHEP_PORT": str(free_port()),
-            "INUS_STACK_RUN_DIR": str(run_dir),
-            "PYTHONUNBUFFERED": "1",
-        }
-    )
-    process = subprocess.Popen(
-        [sys.executable, "-m", "services.stack"],
-        cwd=ROOT,
-        env=env,
-        stdout=subprocess.PIPE,
-        stderr=subprocess.STDOUT,
-        text=True,
-        start_new_session=True,
-    )
-    s = Stack(f"http://127.0.0.1:{port}", process)
-    threading.Thread(target=_read, args=(process, s.lines), daemon=True).start()
+    lines: list[str] = []
     try:
-        assert wait_until(lambda: _healthy(s), timeout=300, step=1.0), "the back end never became healthy"
-        printed = wait_until(lambda: _login_line(s), timeout=10, step=0.2)
-        assert printed, "the back end printed no workstation line:\n" + "\n".join(s.lines[-40:])
-        assert printed[1] == s.url, printed[0]
-        s.username, s.password = printed[2], printed[3]
-        body = json.dumps({"username": s.username, "password": s.password}).encode()
-        req = urllib.request.Request(
-            s.url + "/api/v1/auth/login", data=body, headers={"Content-Type": "application/json"}
-        )
-        with urllib.request.urlopen(req, timeout=10) as res:
-            s.token = json.loads(res.read())["token"]
-        yield s
+        with demo_stack(run_dir) as running:
+            lines = running.lines
+            s = Stack(running.url, running.process, running.lines, running.username, running.password)
+            body = json.dumps({"username": s.username, "password": s.password}).encode()
+            req = urllib.request.Request(
+                s.url + "/api/v1/auth/login", data=body, headers={"Content-Type": "application/json"}
+            )
+            with urllib.request.urlopen(req, timeout=10) as res:
+                s.token = json.loads(res.read())["token"]
+            yield s
     finally:
-        os.killpg(process.pid, signal.SIGTERM)
-        try:
-            process.wait(60)
-        except subprocess.TimeoutExpired:
-            os.killpg(process.pid, signal.SIGKILL)
-            process.wait(10)
         log = run_dir / "stack-output.log"
-        log.write_text("\n".join(s.lines) + "\n", encoding="utf-8")
+        log.write_text("\n".join(lines) + "\n", encoding="utf-8")
         print(f"\nstack output: {log}")
 
 
