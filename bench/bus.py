@@ -6,7 +6,13 @@ p50/p99 for the bus and for raw paho, with their ratios. Both sides use the same
 does not arrive counts as lost on either side (``lost``, ``paho_lost``, ``bus_lost``), never as delivered.
 ``paho_side`` and ``bus_side`` say what each side did. Starts its own Mosquitto on a free port.
 
-Run: .venv/bin/python -m bench.bus [--quick]
+The two sides take turns for ``--rounds`` rounds (raw first in even rounds, the bus first in odd ones), so
+that a change of load on a shared machine weighs on both: ``throughput_ratio`` is the median of the rounds'
+ratios (each in ``round_ratios``), the rates are medians, the latencies pooled. ``*_cpu_us_per_msg`` is the
+process's CPU time per message during the burst (publisher and subscriber both live in this process; the
+broker does not), which a busy machine stretches far less than wall time; ``cpu_ratio`` is paho's over the bus's.
+
+Run: .venv/bin/python -m bench.bus [--quick] [--rounds N]
 """
 
 from __future__ import annotations
@@ -34,6 +40,11 @@ KEYS = (
     "bus_msgs_per_s",
     "paho_msgs_per_s",
     "throughput_ratio",
+    "round_ratios",
+    "rounds",
+    "bus_cpu_us_per_msg",
+    "paho_cpu_us_per_msg",
+    "cpu_ratio",
     "bus_p50_ms",
     "bus_p99_ms",
     "paho_p50_ms",
@@ -94,14 +105,16 @@ class Counter:
             self.done.set()
 
 
-def _measure(send: Callable[[], object], counter: Counter, messages: int, probes: int) -> dict[str, float]:
-    """Throughput of a burst of ``messages`` and latency of ``probes`` one at a time; a message that never
-    arrives is counted lost, not timed."""
+def _measure(send: Callable[[], object], counter: Counter, messages: int, probes: int) -> dict[str, Any]:
+    """Throughput (and CPU time) of a burst of ``messages`` and latency of ``probes`` one at a time; a message
+    that never arrives is counted lost, not timed."""
     counter.expect(messages)
+    cpu = time.process_time()
     start = time.perf_counter()
     for _ in range(messages):
         send()
     counter.done.wait(30 + messages / 500)
+    cpu = time.process_time() - cpu
     elapsed = counter.last - start if counter.count else float("inf")
     received = counter.count
     latencies: list[float] = []
@@ -112,15 +125,11 @@ def _measure(send: Callable[[], object], counter: Counter, messages: int, probes
         if counter.done.wait(PROBE_TIMEOUT_S):
             latencies.append((counter.last - sent) * 1000)
     lost = messages + probes - counter.count
-    return {
-        "msgs_per_s": received / elapsed,
-        "p50_ms": statistics.median(latencies) if latencies else float("nan"),
-        "p99_ms": _percentile(latencies, 99) if latencies else float("nan"),
-        "lost": lost,
-    }
+    rate, cpu_per_msg = received / elapsed, cpu / messages * 1e6
+    return {"msgs_per_s": rate, "cpu_us_per_msg": cpu_per_msg, "latencies": latencies, "lost": lost}
 
 
-def bench_raw(port: int, payload: bytes, messages: int, probes: int) -> dict[str, float]:
+def bench_raw(port: int, payload: bytes, messages: int, probes: int) -> dict[str, Any]:
     """Throughput and latency with bare paho clients."""
     counter = Counter()
     sub = raw_client("127.0.0.1", port, "raw-sub", INFLIGHT, lambda *_a: counter.arrived())
@@ -137,7 +146,7 @@ def bench_raw(port: int, payload: bytes, messages: int, probes: int) -> dict[str
         close(sub)
 
 
-def bench_bus(port: int, message: Any, messages: int, probes: int) -> dict[str, float]:
+def bench_bus(port: int, message: Any, messages: int, probes: int) -> dict[str, Any]:
     """Throughput and latency through the bus library (validated models on both ends)."""
     settings = BusSettings(url=f"mqtt://127.0.0.1:{port}", receive_maximum=INFLIGHT, tcp_nodelay=True)
     counter = Counter()
@@ -159,24 +168,59 @@ def bench_bus(port: int, message: Any, messages: int, probes: int) -> dict[str, 
         sub.stop()
 
 
+def _rounds(port: int, message: Any, messages: int, probes: int, rounds: int) -> list[dict[str, dict[str, Any]]]:
+    """Each round's figures for both sides, the sides taking turns at going first."""
+    payload = message.to_json()
+    sides: dict[str, Callable[[], dict[str, Any]]] = {
+        "paho": lambda: bench_raw(port, payload, messages, probes),
+        "bus": lambda: bench_bus(port, message, messages, probes),
+    }
+    out = []
+    for n in range(rounds):
+        order = ("paho", "bus") if n % 2 == 0 else ("bus", "paho")
+        out.append({side: sides[side]() for side in order})
+    return out
+
+
+def _side(results: list[dict[str, dict[str, Any]]], side: str) -> dict[str, float]:
+    """One side's figures over the rounds: median rate and CPU per message, pooled latencies, losses summed."""
+    latencies = [ms for r in results for ms in r[side]["latencies"]]
+    return {
+        "msgs_per_s": statistics.median(r[side]["msgs_per_s"] for r in results),
+        "cpu_us_per_msg": statistics.median(r[side]["cpu_us_per_msg"] for r in results),
+        "p50_ms": statistics.median(latencies) if latencies else float("nan"),
+        "p99_ms": _percentile(latencies, 99) if latencies else float("nan"),
+        "lost": sum(r[side]["lost"] for r in results),
+    }
+
+
 def main(argv: list[str] | None = None) -> dict[str, Any]:
-    """Run both benchmarks on one broker and print the JSON summary."""
+    """Run both benchmarks on one broker, in turns, and print the JSON summary."""
     parser = argparse.ArgumentParser(prog="python -m bench.bus", description=__doc__.splitlines()[0])
     parser.add_argument("--quick", action="store_true", help="2,000 messages and 100 probes (for the test suite)")
+    parser.add_argument("--rounds", type=int, default=None, help="rounds of both sides (default 3; 1 with --quick)")
     args = parser.parse_args(argv)
     messages, probes = (2_000, 100) if args.quick else (20_000, 2_000)
+    rounds = args.rounds if args.rounds is not None else (1 if args.quick else 3)
+    if rounds < 1:
+        parser.error("--rounds must be at least 1")
     message = _message_of_about_1kib()
-    payload = message.to_json()
     with local_mosquitto() as port:
-        raw = bench_raw(port, payload, messages, probes)
-        bus = bench_bus(port, message, messages, probes)
+        results = _rounds(port, message, messages, probes, rounds)
+    raw, bus = _side(results, "paho"), _side(results, "bus")
+    ratios = [r["bus"]["msgs_per_s"] / r["paho"]["msgs_per_s"] for r in results]
     result: dict[str, Any] = {
-        "payload_bytes": len(payload),
+        "payload_bytes": len(message.to_json()),
         "messages": messages,
         "latency_probes": probes,
         "bus_msgs_per_s": round(bus["msgs_per_s"], 1),
         "paho_msgs_per_s": round(raw["msgs_per_s"], 1),
-        "throughput_ratio": round(bus["msgs_per_s"] / raw["msgs_per_s"], 3),
+        "throughput_ratio": round(statistics.median(ratios), 3),
+        "round_ratios": [round(r, 3) for r in ratios],
+        "rounds": rounds,
+        "bus_cpu_us_per_msg": round(bus["cpu_us_per_msg"], 1),
+        "paho_cpu_us_per_msg": round(raw["cpu_us_per_msg"], 1),
+        "cpu_ratio": round(raw["cpu_us_per_msg"] / bus["cpu_us_per_msg"], 3),
         "bus_p50_ms": round(bus["p50_ms"], 3),
         "bus_p99_ms": round(bus["p99_ms"], 3),
         "paho_p50_ms": round(raw["p50_ms"], 3),

@@ -21,9 +21,10 @@ from paho.mqtt.packettypes import PacketTypes
 from paho.mqtt.properties import Properties
 from paho.mqtt.subscribeoptions import SubscribeOptions
 
+from shared.bus.acks import Acks
 from shared.bus.config import BusSettings
-from shared.bus.delivery import Delivery, RejectedMessage, TransientError, decode, qos_for, retain_for
-from shared.bus.lanes import Inbound, Lane
+from shared.bus.delivery import Delivery, RejectedMessage, TransientError, decode, route
+from shared.bus.lanes import Handlers, Inbound, Lane
 from shared.bus.presence import Presence
 from shared.bus.unrouted import NO_MATCHING_SUBSCRIBERS, Unrouted
 from shared.contracts import topics
@@ -31,7 +32,6 @@ from shared.contracts.base import Message
 from shared.contracts.commands import AckStatus, CommandAck
 from shared.contracts.deadletter import DeadLetter
 from shared.contracts.frames import FrameHeader, encode_frame
-from shared.contracts.registry import model_for
 from shared.contracts.topics import TopicKind
 from shared.contracts.usv import LidarScanHeader, encode_scan
 
@@ -62,7 +62,8 @@ class Bus:
     - consumers keep a persistent session (``clean_start`` off, session expiry), so what was
       published while they were away is delivered when they return;
     - QoS 1 messages are acknowledged only after their handler returned (a handler raising
-      :class:`TransientError` is retried with backoff, unacknowledged, until it succeeds);
+      :class:`TransientError` is retried with backoff, unacknowledged, until it succeeds); the worker
+      takes up to ``ack_batch`` queued messages at a time and their acknowledgements leave together;
     - a payload that fails validation, or a handler that fails, is logged, counted and republished
       on the service's dead-letter topic with the reason; the service goes on;
     - binary QoS 0 streams (frames, scans) are buffered per subscription and the oldest dropped
@@ -88,7 +89,7 @@ class Bus:
         self.presence = presence if presence is not None else Presence.for_service(service, instance)
         self._persistent = persistent
         self._subs: list[_Subscription] = []
-        self._match_cache: dict[str, tuple[_Subscription, ...]] = {}
+        self._route_cache: dict[str, tuple[tuple[Lane, Handlers], ...]] = {}
         self._lock = threading.Lock()
         self._counters: dict[str, int] = {
             "received": 0,
@@ -106,9 +107,10 @@ class Bus:
         self.last_error: str | None = None
         self.on_reject: RejectListener | None = None
         """Called with (topic kind, reason) for every refused message, e.g. to feed metrics."""
-        self._reliable = Lane("reliable", self._work)
-        self._unrouted = Unrouted(self._resend, settings.unrouted_retry_s)
         self._client = self._make_client(client_id or _CLIENT_ID.sub("_", f"{service}-{instance}"))
+        self._acks = Acks(self._client, lambda: self._generation)
+        self._reliable = Lane("reliable", self._work, batch=settings.ack_batch, done=self._acks.flush)
+        self._unrouted = Unrouted(self._resend, settings.unrouted_retry_s)
 
     # --- lifecycle ----------------------------------------------------------------------------
 
@@ -197,15 +199,14 @@ class Bus:
         self, topic: str, message: Message, *, qos: int | None = None, retain: bool | None = None
     ) -> mqtt.MQTTMessageInfo:
         """Publish a contract message on a topic of the tree; the model must match the topic."""
-        parsed = topics.parse(topics.validate_publish_topic(topic))
-        expected = model_for(parsed.kind, parsed.command)
+        expected, topic_qos, topic_retain = route(topic)
         if not isinstance(message, expected):
             raise TypeError(f"{topic} carries {expected.__name__}, not {type(message).__name__}")
         return self._publish_bytes(
             topic,
             message.to_json(),
-            qos_for(parsed.kind) if qos is None else qos,
-            retain_for(parsed.kind) if retain is None else retain,
+            topic_qos if qos is None else qos,
+            topic_retain if retain is None else retain,
         )
 
     def publish_frame(self, header: FrameHeader, image: bytes) -> mqtt.MQTTMessageInfo:
@@ -254,7 +255,7 @@ class Bus:
         sub = _Subscription(topic_filter, target, handler, 0 if lossy else 1, lane, deferred)
         with self._lock:
             self._subs.append(sub)
-            self._match_cache.clear()
+            self._route_cache.clear()
         if self.connected:
             self._client.subscribe(target, options=SubscribeOptions(qos=sub.qos, retainHandling=1))
 
@@ -298,36 +299,30 @@ class Bus:
 
     def _on_message(self, _c: mqtt.Client, _u: Any, msg: mqtt.MQTTMessage) -> None:
         self._count("received")
-        matches = self._matching(msg.topic)
-        if not matches:
+        topic = msg.topic  # a property that decodes the topic's bytes on every read
+        routes = self._routes(topic)
+        if not routes:
             self._ack(msg.mid, msg.qos, self._generation)
             return
-        by_lane: dict[int, list[_Subscription]] = {}
-        for sub in matches:
-            by_lane.setdefault(id(sub.lane), []).append(sub)
-        for subs in by_lane.values():
-            subs[0].lane.put(
-                Inbound(
-                    topic=msg.topic,
-                    payload=bytes(msg.payload),
-                    qos=msg.qos,
-                    mid=msg.mid,
-                    retained=bool(msg.retain),
-                    generation=self._generation,
-                    received_at=time.time(),
-                    handlers=tuple((s.handler, s.deferred) for s in subs),
-                )
+        payload, received_at = bytes(msg.payload), time.time()
+        for lane, handlers in routes:
+            lane.put(
+                Inbound(topic, payload, msg.qos, msg.mid, bool(msg.retain), self._generation, received_at, handlers)
             )
 
-    def _matching(self, topic: str) -> tuple[_Subscription, ...]:
-        """The subscriptions whose filter matches ``topic`` (memoized until the next subscribe)."""
-        found = self._match_cache.get(topic)
+    def _routes(self, topic: str) -> tuple[tuple[Lane, Handlers], ...]:
+        """Each lane that takes ``topic``, with its subscriptions' handlers (memoized until the next subscribe)."""
+        found = self._route_cache.get(topic)
         if found is None:
             with self._lock:
-                found = tuple(s for s in self._subs if mqtt.topic_matches_sub(s.topic_filter, topic))
-                if len(self._match_cache) > 10_000:
-                    self._match_cache.clear()
-                self._match_cache[topic] = found
+                by_lane: dict[int, tuple[Lane, list[tuple[Callable[..., None], bool]]]] = {}
+                for s in self._subs:
+                    if mqtt.topic_matches_sub(s.topic_filter, topic):
+                        by_lane.setdefault(id(s.lane), (s.lane, []))[1].append((s.handler, s.deferred))
+                found = tuple((lane, tuple(handlers)) for lane, handlers in by_lane.values())
+                if len(self._route_cache) > 10_000:
+                    self._route_cache.clear()
+                self._route_cache[topic] = found
         return found
 
     # --- workers ------------------------------------------------------------------------------
@@ -354,7 +349,7 @@ class Bus:
             ack()  # the immediate handlers' share
         else:
             self._count("handled")
-            self._ack(item.mid, item.qos, item.generation)
+            self._hold_ack(item)
 
     def _hand_over(self, sink: Callable[..., None], delivery: Delivery, item: Inbound, ack: Ack) -> None:
         try:
@@ -389,6 +384,7 @@ class Bus:
             except TransientError as exc:
                 self._count("retries")
                 logger.warning("%s: %s not handled yet (%s); retrying in %.2fs", self.service, item.topic, exc, delay)
+                self._acks.flush()  # what the batch handled before this message is not held up by it
                 if self._stopping.wait(delay):
                     return False
                 delay = min(delay * 2, 5.0)
@@ -405,7 +401,7 @@ class Bus:
         logger.warning("%s: rejected message on %s: %s", self.service, item.topic, reason)
         self._dead_letter(item, reason)
         self._answer_refused_command(item, reason)
-        self._ack(item.mid, item.qos, item.generation)
+        self._hold_ack(item)
 
     def _answer_refused_command(self, item: Inbound, reason: str) -> None:
         """An operator command that fails validation still gets a rejected acknowledgement, when it has an id."""
@@ -429,9 +425,15 @@ class Bus:
         self._client.publish(topics.dead_letter(self.service), letter.to_json(), qos=1)
 
     def _ack(self, mid: int, qos: int, generation: int) -> None:
+        """Acknowledge now (off the worker lanes: the network thread, a deferred sink's thread)."""
         # An id from an earlier connection means nothing now; the broker redelivers that message.
         if qos > 0 and generation == self._generation:
             self._client.ack(mid, qos)
+
+    def _hold_ack(self, item: Inbound) -> None:
+        """Acknowledge a message a worker finished with the rest of its batch (the lane flushes after it)."""
+        if item.qos > 0:
+            self._acks.add(item.mid, item.generation)
 
     # --- figures ------------------------------------------------------------------------------
 

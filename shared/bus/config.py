@@ -40,6 +40,13 @@ class BusSettings(PlatformSettings):
     reconnect_min_s: int = Field(default=1, ge=1, title="First reconnect delay (s)")
     reconnect_max_s: int = Field(default=30, ge=1, title="Longest reconnect delay (s)")
     receive_maximum: int = Field(default=200, ge=1, le=65535, title="QoS 1 messages in flight to us at once")
+    ack_batch: int = Field(
+        default=32,
+        ge=1,
+        le=65535,
+        title="Most queued QoS 1 messages the worker takes at a time; their acknowledgements leave in one write "
+        "once all were handled",
+    )
     max_payload_bytes: int = Field(default=8 * 1024 * 1024, ge=1024, title="Largest payload accepted or sent")
     tcp_nodelay: bool = Field(
         default=True,

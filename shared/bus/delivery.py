@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import lru_cache
 from typing import Any
 
 import numpy as np
@@ -79,10 +80,27 @@ def _check_topic_matches(parsed: ParsedTopic, message: Message) -> None:
 
 
 def _field(message: Message, name: str) -> Any:
-    if hasattr(message, name):
-        return getattr(message, name)
-    frame = getattr(message, "frame", None)
-    return getattr(frame, name, None)
+    """``message.name``, else ``message.frame.name``, else None."""
+    value: Any = message
+    for step in _path(type(message), name):
+        value = getattr(value, step, None)
+    return None if value is message else value
+
+
+@lru_cache(maxsize=1024)
+def _path(model: type[Message], name: str) -> tuple[str, ...]:
+    """Where a model keeps the field ``name``: itself, its ``frame``, or nowhere (once per model, not per message:
+    looking for a missing attribute on a pydantic model raises and catches an exception each time)."""
+    if name in model.model_fields:
+        return (name,)
+    return ("frame", name) if "frame" in model.model_fields else ()
+
+
+@lru_cache(maxsize=8192)
+def route(topic: str) -> tuple[type[Message], int, bool]:
+    """A publish topic's model, QoS and retain flag, from the registry; raises ``TopicError`` (cached)."""
+    parsed = topics.parse(topics.validate_publish_topic(topic))
+    return model_for(parsed.kind, parsed.command), qos_for(parsed.kind), retain_for(parsed.kind)
 
 
 def qos_for(kind: TopicKind) -> int:

@@ -74,6 +74,8 @@ class Unrouted:
 
         The message is scheduled again when that happened inside the window.
         """
+        if unrouted is None and not self._attempts:
+            return  # the usual case, on every PUBACK: nothing was sent again, nothing to schedule
         with self._cond:
             attempt = self._attempts.pop(mid, 0)
             if unrouted is None:

@@ -51,8 +51,8 @@ class Message(Model):
         return self
 
     def to_json(self) -> bytes:
-        """Serialize to compact JSON bytes."""
-        return self.model_dump_json(exclude_none=False).encode()
+        """Serialize to compact JSON bytes (the serializer's own bytes: ``model_dump_json`` decodes them to a str)."""
+        return self.__pydantic_serializer__.to_json(self, exclude_none=False)
 
     @classmethod
     def from_json(cls, data: bytes | str) -> Self:

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import math
 from enum import StrEnum
 from typing import Literal, Self
 
@@ -116,9 +115,7 @@ class BBox(Model):
 
     @model_validator(mode="after")
     def _ordered(self) -> Self:
-        values = (self.x1, self.y1, self.x2, self.y2)
-        if not all(math.isfinite(v) for v in values):
-            raise ValueError("box coordinates must be finite numbers")
+        # Finite coordinates are the fields' own check (the models' allow_inf_nan=False), before this runs.
         if self.x2 <= self.x1 or self.y2 <= self.y1:
             raise ValueError("box must have x2 > x1 and y2 > y1")
         return self

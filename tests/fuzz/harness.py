@@ -3,9 +3,12 @@
 from __future__ import annotations
 
 import itertools
+import struct
 import time
 from dataclasses import dataclass, field
 from typing import Any
+
+import paho.mqtt.client as mqtt
 
 from shared.bus import Bus, BusSettings
 from shared.bus.lanes import Inbound
@@ -39,18 +42,25 @@ class BusHarness:
         client: Any = self.bus._client
         client.publish = self._record
         client.ack = lambda mid, qos: self.acked.append(mid)
+        client._packet_queue = self._record_pubacks
 
     def _record(self, topic: str, payload: bytes, qos: int = 0, retain: bool = False) -> Any:
         self.sent.append(Sent(topic, bytes(payload), qos, retain))
         return None
 
+    def _record_pubacks(self, command: int, packet: bytes, _mid: int, _qos: int) -> None:
+        """What the bus's batched acknowledgements hand paho: PUBACK packets, back to back."""
+        assert command == mqtt.PUBACK, command
+        self.acked.extend(mid for _kind, _length, mid in struct.iter_unpack("!BBH", packet))
+
     def deliver(self, topic: str, payload: bytes, qos: int = 1) -> int:
         """Run one raw message through the bus's worker path, as its lane would; returns its packet id."""
-        subs = self.bus._matching(topic)
-        assert subs, f"{self.service} is not subscribed to {topic}"
+        routes = self.bus._routes(topic)
+        assert routes, f"{self.service} is not subscribed to {topic}"
         mid = next(self._mids)
-        item = Inbound(topic, payload, qos, mid, False, 0, time.time(), tuple((s.handler, s.deferred) for s in subs))
-        self.bus._work(item)
+        for _lane, handlers in routes:
+            self.bus._work(Inbound(topic, payload, qos, mid, False, 0, time.time(), handlers))
+        self.bus._acks.flush()
         return mid
 
     def dead_letters(self) -> list[DeadLetter]:

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import socket
 import subprocess
 import threading
 import time
@@ -197,6 +198,45 @@ def test_a_persistent_consumer_gets_what_was_published_while_it_was_away(make_bu
     back.start()
     assert wait_until(lambda: len(again) == 5)
     assert [d.message.id for d in again.items] == [m.id for m in sent]
+
+
+def test_batched_acks_leave_for_what_was_handled_even_while_a_later_message_is_retried(
+    make_bus: BusFactory,
+) -> None:
+    """Acknowledgements leave a batch at a time, yet never wait on a message that keeps failing: when the
+    connection drops while one is retried, the broker sends again that one and the later ones, never those
+    handled before it (an acknowledgement still held at the drop would be lost and its message sent twice)."""
+    sent = [telemetry(n=n) for n in range(12)]
+    stuck, release, queued = sent[5].id, threading.Event(), threading.Event()
+    handled: list[str] = []
+
+    def handler(delivery: Delivery) -> None:
+        if delivery.message.id == sent[0].id:
+            queued.wait(10)  # the other eleven then wait in the lane: the worker takes them as one batch
+        if delivery.message.id == stuck and not release.is_set():
+            raise TransientError("not now")
+        handled.append(delivery.message.id)
+
+    sub = make_bus("batched", start=False)
+    sub.subscribe(topics.Filters.TELEMETRY, handler)
+    sub.start()
+    assert sub.wait_connected(10)
+    time.sleep(0.2)
+    pub = make_bus("pub14", persistent=False)
+    for message in sent:
+        pub.publish(topics.telemetry("uav1"), message).wait_for_publish(5)
+    assert wait_until(lambda: sub.stats()["queued"] == len(sent) - 1)
+    queued.set()
+    assert wait_until(lambda: sub.stats()["retries"] >= 3)
+    assert handled == [m.id for m in sent[:5]]
+    sub._client.socket().shutdown(socket.SHUT_RDWR)  # the connection drops; the bus reconnects to its session
+    assert wait_until(lambda: sub.last_error is not None)
+    assert wait_until(lambda: sub.connected and sub.last_error is None, timeout=15)
+    release.set()
+    assert wait_until(lambda: {m.id for m in sent} <= set(handled))
+    time.sleep(0.5)
+    assert [handled.count(m.id) for m in sent[:5]] == [1] * 5
+    assert handled.count(stuck) == 2, "retried on the old connection (its ack void), then sent again"
 
 
 def test_presence_is_retained_and_the_last_will_says_offline(make_bus: BusFactory) -> None:
