@@ -50,9 +50,9 @@ from services.backend.ingest import lifecycle_writes  # noqa: E402
 from services.backend.lifecycle.engine import Lifecycle, LifecycleSettings  # noqa: E402
 from services.backend.server import HttpServer  # noqa: E402
 from services.backend.service import Backend  # noqa: E402
-from services.backend.store import events as event_store  # noqa: E402
+from services.backend.store import fixes as fix_store  # noqa: E402
 from services.backend.store.documents import message_doc  # noqa: E402
-from services.backend.store.objects import OBJECT_EVENTS  # noqa: E402
+from services.backend.store.object_events import OBJECT_EVENTS  # noqa: E402
 from services.backend.store.schema import ensure_schema  # noqa: E402
 from services.backend.store.sequence import COUNTERS, STREAM  # noqa: E402
 from services.backend.store.writes import Writes  # noqa: E402
@@ -223,7 +223,7 @@ def raw_batches(messages: list[LocalizedObject], settings: BackendSettings, life
         chunk = messages[k : k + settings.ingest_batch_max]
         for message in chunk:
             lifecycle.observe(message)
-            writes.extend(event_store.localized_writes(message, now))
+            writes.extend(fix_store.localized_writes(message, now))
         outcome = lifecycle.take()
         writes.extend(lifecycle_writes(outcome, now))
         lifecycle.committed(outcome)
@@ -356,7 +356,7 @@ def stored_counts(uri: str, database: str) -> tuple[int, int]:
     """(fixes, object events) in the back end's store."""
     client: MongoClient[dict[str, Any]] = MongoClient(uri)
     db = client[database]
-    counts = db[event_store.LOCALIZED].count_documents({}), db[OBJECT_EVENTS].count_documents({})
+    counts = db[fix_store.LOCALIZED].count_documents({}), db[OBJECT_EVENTS].count_documents({})
     client.close()
     return counts
 

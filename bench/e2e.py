@@ -167,6 +167,19 @@ def stored_fixes(stack: RunningStack, token: str, start: datetime, end: datetime
             return count
 
 
+def stages(stack: RunningStack, token: str) -> str:
+    """Each service's status as the back end last heard it (processed, dropped, lag), one JSON line each."""
+    request = urllib.request.Request(
+        f"{stack.url}/api/v1/services/status", headers={"Authorization": f"Bearer {token}"}
+    )
+    try:
+        with urllib.request.urlopen(request, timeout=30) as res:
+            items = json.loads(res.read()).get("items", [])
+    except (OSError, ValueError) as exc:
+        return f"(no service status: {exc})"
+    return "\n".join(json.dumps(item) for item in items)
+
+
 def settle(page: Any) -> None:
     """Wait until the page has drawn nothing new for ``SETTLE_S`` (at most ``SETTLE_MAX_S``)."""
     deadline = time.monotonic() + SETTLE_MAX_S
@@ -223,9 +236,17 @@ def run(seconds: float) -> dict[str, Any]:
             time.sleep(1.0)  # the shown camera, if any, stops
             page.select_option("#camera-select", camera)
             if not wait_until(lambda: page.evaluate("window.__bench.firstFrameAt"), FIRST_FRAME_TIMEOUT_S, 0.05):
-                raise RuntimeError(f"{camera}: no video frame {FIRST_FRAME_TIMEOUT_S:g} s after selecting it")
+                raise RuntimeError(
+                    f"{camera}: no video frame {FIRST_FRAME_TIMEOUT_S:g} s after selecting it; the stack said:\n"
+                    + stack.tail(60)
+                )
             if not wait_until(lambda: page.evaluate(HAS_ROWS), FIRST_FIX_TIMEOUT_S, 0.25):
-                raise RuntimeError(f"no fix in the event list {FIRST_FIX_TIMEOUT_S:g} s after the first frame")
+                raise RuntimeError(
+                    f"no fix in the event list {FIRST_FIX_TIMEOUT_S:g} s after the first frame; the stages said:\n"
+                    + stages(stack, token)
+                    + "\nthe stack said:\n"
+                    + stack.tail(60)
+                )
             start = datetime.now(UTC)
             time.sleep(seconds)
             end = datetime.now(UTC)

@@ -30,7 +30,7 @@ import numpy as np
 from evaluation.tracking import synthetic
 from evaluation.tracking.evaluate import eval_mot, eval_mot_sequence, track_detections
 from evaluation.tracking.sequences import load_mot_sequence
-from services.tracking.boxes import Detection
+from services.tracking.boxes import ScoredBox
 from services.tracking.config import TrackingSettings
 from services.tracking.egomotion import EgoMotionConfig
 from services.tracking.mot import MotConfig
@@ -187,7 +187,7 @@ def _mot_sim_world(n_frames: int) -> dict[str, Any]:
             truth = load_mot_sequence(folder).truth
             rng = np.random.default_rng(0)
 
-            def detect(t: int, image: np.ndarray, truth: np.ndarray = truth, rng: Any = rng) -> list[Detection]:
+            def detect(t: int, image: np.ndarray, truth: np.ndarray = truth, rng: Any = rng) -> list[ScoredBox]:
                 rows = truth[truth[:, 0] == t + 1]
                 boxes = [((r[2], r[3], r[4], r[5]), "object") for r in rows]
                 return synthetic.simulated_detections(boxes, (image.shape[1], image.shape[0]), rng)

@@ -10,7 +10,7 @@ from pathlib import Path
 import numpy as np
 
 from evaluation.tracking.evaluate import eval_mot_sequence, eval_sequences
-from services.tracking.boxes import Detection
+from services.tracking.boxes import ScoredBox
 
 
 def add_tracking_arguments(parser: argparse.ArgumentParser) -> None:
@@ -48,12 +48,12 @@ def run_mot(args: argparse.Namespace) -> int:
 
     detectors: dict[str, object] = {}
 
-    def detect(_index: int, image: np.ndarray) -> Sequence[Detection]:
+    def detect(_index: int, image: np.ndarray) -> Sequence[ScoredBox]:
         name = args.detector or default_detector_name(image)
         if name not in detectors:
             detectors[name] = build_detector(name, threads=1)
         found = detectors[name].detect(image)  # type: ignore[attr-defined]
-        return [Detection((d.x1, d.y1, d.x2 - d.x1, d.y2 - d.y1), d.label, d.score) for d in found]
+        return [ScoredBox((d.x1, d.y1, d.x2 - d.x1, d.y2 - d.y1), d.label, d.score) for d in found]
 
     results = {
         Path(folder).name: eval_mot_sequence(folder, detect, progress=not args.no_progress) for folder in args.sequence

@@ -15,7 +15,7 @@ from tqdm import tqdm
 from evaluation import plots
 from evaluation.tracking.hota import hota
 from evaluation.tracking.sequences import OtbSequence, SequenceError, load_mot_sequence, load_otb, read_mot
-from services.tracking.boxes import Detection, as_box, iou_matrix
+from services.tracking.boxes import ScoredBox, as_box, iou_matrix
 from services.tracking.mot import ByteTracker, MotConfig
 from services.tracking.trackers import TrackerKind, TrackerModels, available_kinds, create_tracker, parse_kind
 
@@ -136,7 +136,7 @@ def eval_sequences(
     return {"trackers": out}
 
 
-def _track(frames: Iterable[tuple[Sequence[Detection], np.ndarray | None]], config: MotConfig | None) -> np.ndarray:
+def _track(frames: Iterable[tuple[Sequence[ScoredBox], np.ndarray | None]], config: MotConfig | None) -> np.ndarray:
     """MOT rows (frame from 1, id, x, y, w, h) of the confirmed tracks over (detections, image) per frame."""
     tracker = ByteTracker(config)
     rows = []
@@ -148,7 +148,7 @@ def _track(frames: Iterable[tuple[Sequence[Detection], np.ndarray | None]], conf
 
 
 def track_detections(
-    detections: Sequence[Sequence[Detection]],
+    detections: Sequence[Sequence[ScoredBox]],
     frames: Sequence[np.ndarray | None] | None = None,
     config: MotConfig | None = None,
 ) -> np.ndarray:
@@ -157,7 +157,7 @@ def track_detections(
     return _track(zip(detections, images, strict=True), config)
 
 
-Detect = Callable[[int, np.ndarray], Sequence[Detection]]
+Detect = Callable[[int, np.ndarray], Sequence[ScoredBox]]
 
 
 def eval_mot_sequence(
@@ -167,7 +167,7 @@ def eval_mot_sequence(
     sequence = load_mot_sequence(Path(folder))
     paths = tqdm(sequence.frames, desc=f"mot {sequence.name}", unit="frame", disable=not progress)
 
-    def frames() -> Iterable[tuple[Sequence[Detection], np.ndarray]]:
+    def frames() -> Iterable[tuple[Sequence[ScoredBox], np.ndarray]]:
         for t, path in enumerate(paths):
             image = _read(path)
             yield detect(t, image), image

@@ -14,7 +14,7 @@ from dataclasses import dataclass, field
 import cv2
 import numpy as np
 
-from services.tracking.boxes import Box, Detection
+from services.tracking.boxes import Box, ScoredBox
 
 logger = logging.getLogger(__name__)
 
@@ -167,7 +167,7 @@ def simulated_detections(
     miss_rate: float = 0.05,
     low_score_rate: float = 0.1,
     false_alarms: float = 0.05,
-) -> list[Detection]:
+) -> list[ScoredBox]:
     """A stand-in detector for one frame of ``size`` (width, height) given its true boxes and labels.
 
     Each box is jittered by ``jitter`` of its size, missed with ``miss_rate``, reported with a low score
@@ -181,8 +181,8 @@ def simulated_detections(
         x, y, w2, h2 = (float(v) for v in np.asarray(box) + rng.normal(0.0, jitter, 4) * np.array([w, h, w, h]))
         weak = rng.random() < low_score_rate
         score = float(rng.uniform(0.2, 0.45) if weak else rng.uniform(0.6, 0.95))
-        found.append(Detection((x, y, max(1.0, w2), max(1.0, h2)), label, score))
+        found.append(ScoredBox((x, y, max(1.0, w2), max(1.0, h2)), label, score))
     if rng.random() < false_alarms:
         fx, fy = rng.uniform(0, size[0] - 16), rng.uniform(0, size[1] - 16)
-        found.append(Detection((float(fx), float(fy), 16.0, 16.0), "person", float(rng.uniform(0.5, 0.7))))
+        found.append(ScoredBox((float(fx), float(fy), 16.0, 16.0), "person", float(rng.uniform(0.5, 0.7))))
     return found

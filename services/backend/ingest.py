@@ -20,8 +20,8 @@ from services.backend.store import (
     assets,
     commands,
     deadletters,
-    events,
-    objects,
+    fixes,
+    object_events,
     obstacles,
     service_status,
     snapshots,
@@ -90,7 +90,7 @@ class Ingest:
             TopicKind.SERVICE_STATUS: service_status.status_writes,
             TopicKind.ASSET_STATUS: self._asset_status,
             TopicKind.TELEMETRY: self._telemetry,
-            TopicKind.DETECTIONS: events.detections_writes,
+            TopicKind.DETECTIONS: fixes.detections_writes,
             TopicKind.TRACKS: tracks.update_writes,
             TopicKind.LOCALIZED: self._localized,
             TopicKind.COMMAND_ACK: commands.ack_writes,
@@ -109,7 +109,7 @@ class Ingest:
     def _localized(self, message: Any, now: datetime) -> Writes:
         if self.lifecycle is not None and self.observed.admit(message.id, 0):
             self.lifecycle.observe(message)
-        writes = events.localized_writes(message, now)
+        writes = fixes.localized_writes(message, now)
         if message.source is FixSource.TRACK:
             # speed and heading as localization gave them: where it gave none, its estimate was too uncertain
             writes.extend(tracks.fix_writes(message, now, self.track_sampler, self.trajectory_interval_s))
@@ -234,7 +234,7 @@ def lifecycle_writes(outcome: Outcome, now: datetime) -> Writes:
     """The writes of a lifecycle outcome: each event's newest state, each alert raised."""
     writes = Writes()
     for event in outcome.stored.values():
-        writes.extend(objects.event_writes(event, now))
+        writes.extend(object_events.event_writes(event, now))
     for alert in outcome.alerts:
         writes.extend(alerts.raised_writes(alert, now))
     return writes

@@ -15,7 +15,7 @@ Box = tuple[float, float, float, float]
 
 
 @dataclass(frozen=True, slots=True)
-class Detection:
+class ScoredBox:
     """A detector's box with its class label and score."""
 
     box: Box

@@ -18,7 +18,7 @@ from pydantic import BaseModel, ConfigDict, Field
 from scipy.optimize import linear_sum_assignment
 
 from services.tracking import identity
-from services.tracking.boxes import Box, Detection, iou_matrix
+from services.tracking.boxes import Box, ScoredBox, iou_matrix
 from services.tracking.egomotion import EgoMotion, EgoMotionConfig
 from services.tracking.kalman import BoxKalman
 
@@ -89,7 +89,7 @@ class ByteTracker:
         """Every live track, tentative and lost included."""
         return list(self._tracks)
 
-    def update(self, detections: Sequence[Detection], image: np.ndarray | None = None) -> list[int | None]:
+    def update(self, detections: Sequence[ScoredBox], image: np.ndarray | None = None) -> list[int | None]:
         """Associate one frame's detections; returns each detection's track id (None while tentative).
 
         ``image`` is the frame the detections were made on; with it the camera's motion is compensated.
@@ -137,7 +137,7 @@ class ByteTracker:
     def _associate(
         self,
         tracks: list[MotTrack],
-        detections: Sequence[Detection],
+        detections: Sequence[ScoredBox],
         candidates: list[int],
         min_similarity: float,
         fuse_score: bool,
@@ -165,7 +165,7 @@ class ByteTracker:
             [i for i in candidates if i not in used_dets],
         )
 
-    def _apply(self, pairs: list[tuple[MotTrack, int]], detections: Sequence[Detection], ids: list[int | None]) -> None:
+    def _apply(self, pairs: list[tuple[MotTrack, int]], detections: Sequence[ScoredBox], ids: list[int | None]) -> None:
         for track, i in pairs:
             det = detections[i]
             track.kalman.update(det.box)
@@ -176,7 +176,7 @@ class ByteTracker:
                 self._confirm(track)
             ids[i] = track.track_id or None
 
-    def _birth(self, det: Detection, ids: list[int | None], index: int) -> None:
+    def _birth(self, det: ScoredBox, ids: list[int | None], index: int) -> None:
         cfg = self.config
         track = MotTrack(BoxKalman(det.box, cfg.position_noise, cfg.velocity_noise), det.label, det.score)
         if cfg.confirm_hits <= 1:
@@ -210,7 +210,7 @@ class MultiObjectTracking:
         self.config = config or MotConfig()
         self._cameras: dict[str, tuple[ByteTracker, str]] = {}
 
-    def update(self, camera: str, detections: Sequence[Detection], image: np.ndarray | None = None) -> list[str | None]:
+    def update(self, camera: str, detections: Sequence[ScoredBox], image: np.ndarray | None = None) -> list[str | None]:
         """Track ids for one frame's detections of ``camera`` (``asset/camera``); None while unconfirmed."""
         entry = self._cameras.get(camera)
         if entry is None:

@@ -11,7 +11,7 @@ from datetime import datetime
 
 import numpy as np
 
-from services.tracking.boxes import Detection
+from services.tracking.boxes import ScoredBox
 from services.tracking.config import TrackingSettings
 from services.tracking.frames import Frame, FrameDecodeError
 from services.tracking.mot import MultiObjectTracking
@@ -84,7 +84,7 @@ class TrackingService:
             return []
         camera = f"{ref.asset}/{ref.camera}"
         found = [
-            Detection((d.box.x1, d.box.y1, d.box.width, d.box.height), d.label.value, d.score)
+            ScoredBox((d.box.x1, d.box.y1, d.box.width, d.box.height), d.label.value, d.score)
             for d in message.detections
         ]
         with self._lock:

@@ -16,8 +16,8 @@ from pydantic import BaseModel, ConfigDict, Field
 from services.tracking import appearance
 from services.tracking.boxes import (
     Box,
-    Detection,
     InvalidBox,
+    ScoredBox,
     center_distance,
     inside_fraction,
     iou,
@@ -247,7 +247,7 @@ class SingleTracking:
                 del cam.tracks[update.track_id]
         return updates
 
-    def reacquire(self, camera: str, frame_key: Hashable, detections: Sequence[Detection]) -> list[TrackUpdate]:
+    def reacquire(self, camera: str, frame_key: Hashable, detections: Sequence[ScoredBox]) -> list[TrackUpdate]:
         """Try to pick up each lost track of ``camera`` again from detections made on frame ``frame_key``."""
         cam = self._cameras.get(camera)
         lost = [t for t in cam.tracks.values() if t.state is TrackState.LOST] if cam else []
@@ -344,7 +344,7 @@ class SingleTracking:
             return f"implausible size change (area x{ratio:.2f})"
         return None
 
-    def _match(self, track: _Track, frame: Frame, detections: Sequence[Detection]) -> Detection | None:
+    def _match(self, track: _Track, frame: Frame, detections: Sequence[ScoredBox]) -> ScoredBox | None:
         cfg = self.config
         radius = cfg.reacquire_radius * max(track.box[2], track.box[3])
         radius += cfg.reacquire_growth_px * track.lost_frames

@@ -320,7 +320,7 @@ def test_snapshot_is_the_crop_of_the_best_scored_fix(env: Env) -> None:
         time.sleep(0.1)
     response = wait_until(
         lambda: (
-            (r := env.call("GET", f"/api/v1/events/{object_id}/snapshot")).status_code == 200
+            (r := env.call("GET", f"/api/v1/objects/{object_id}/snapshot")).status_code == 200
             and env.backend.store.db["snapshots"].find_one({"object_id": object_id, "frame_seq": 1})
             and r
         )
@@ -329,12 +329,14 @@ def test_snapshot_is_the_crop_of_the_best_scored_fix(env: Env) -> None:
     crop = cv2.imdecode(np.frombuffer(response.data, np.uint8), cv2.IMREAD_COLOR)
     assert crop is not None and crop.shape[0] > crop.shape[1] and max(crop.shape[:2]) <= 160
     event = objects(env, camera)[0]
-    by_event = env.call("GET", f"/api/v1/events/{event['event_id']}/snapshot")
+    by_event = env.call("GET", f"/api/v1/objects/{event['event_id']}/snapshot")
     assert by_event.status_code == 200 and by_event.data == response.data
+    old_path = env.call("GET", f"/api/v1/events/{event['event_id']}/snapshot")  # kept for C2 clients
+    assert old_path.status_code == 200 and old_path.data == response.data
     stored = env.backend.store.db["snapshots"].find_one({"_id": event["event_id"]})
     assert stored is not None and stored["frame_seq"] == 1 and stored["score"] == 0.9
-    assert env.call("GET", "/api/v1/events/none-such/snapshot").status_code == 404
+    assert env.call("GET", "/api/v1/objects/none-such/snapshot").status_code == 404
     fixes_only = fix(0, camera, f"n-{uuid.uuid4().hex[:6]}").model_copy(update={"frame_seq": 999})
     publish_all(env, [fixes_only])
     assert wait_until(lambda: objects(env, camera) and len(objects(env, camera)) == 2)
-    assert env.call("GET", f"/api/v1/events/{fixes_only.object_id}/snapshot").status_code == 204  # no frame yet
+    assert env.call("GET", f"/api/v1/objects/{fixes_only.object_id}/snapshot").status_code == 204  # no frame yet

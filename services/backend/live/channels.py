@@ -12,7 +12,7 @@ from typing import Any
 
 from services.backend.api.assets.service import telemetry_sample
 from services.backend.api.obstacles.models import ObstacleItem
-from services.backend.store import alerts, assets, commands, events, objects, obstacles, tracks, zones
+from services.backend.store import alerts, assets, commands, fixes, object_events, obstacles, tracks, zones
 from services.backend.store.documents import public, to_model
 from shared.contracts.assets import AssetStatus
 from shared.contracts.detections import Detections
@@ -55,8 +55,8 @@ def _zone_change(doc: dict[str, Any]) -> dict[str, Any]:
 CHANNELS: dict[str, Channel] = {
     channel.name: channel
     for channel in (
-        Channel("localized", events.LOCALIZED, _contract(LocalizedObject), "New localized objects (LocalizedObject)"),
-        Channel("detections", events.DETECTIONS, _contract(Detections), "Per-frame detections (Detections)"),
+        Channel("localized", fixes.LOCALIZED, _contract(LocalizedObject), "New localized objects (LocalizedObject)"),
+        Channel("detections", fixes.DETECTIONS, _contract(Detections), "Per-frame detections (Detections)"),
         Channel("tracks", tracks.TRACK_UPDATES, _contract(TrackUpdate), "Track updates (TrackUpdate)"),
         Channel("assets", assets.ASSET_STATUS, _contract(AssetStatus), "Asset status changes (AssetStatus)"),
         Channel(
@@ -74,8 +74,8 @@ CHANNELS: dict[str, Channel] = {
         ),
         Channel(
             "objects",
-            objects.OBJECT_LOG,
-            lambda doc: objects.to_event(doc).model_dump(mode="json"),
+            object_events.OBJECT_LOG,
+            lambda doc: object_events.to_event(doc).model_dump(mode="json"),
             "Object events as they change: new, update, end (ObjectEvent)",
         ),
         Channel("alerts", alerts.ALERT_LOG, _alert, "Alerts raised and acknowledged (Alert)"),

@@ -9,7 +9,7 @@ import pytest
 
 from evaluation.tracking import synthetic
 from services.tracking import identity
-from services.tracking.boxes import Detection
+from services.tracking.boxes import ScoredBox
 from services.tracking.egomotion import EgoMotion, EgoMotionConfig
 from services.tracking.kalman import BoxKalman
 from services.tracking.mot import ByteTracker, MotConfig, MotState, MultiObjectTracking
@@ -56,7 +56,7 @@ def _id_switches(seq: synthetic.Sequence, ego: bool, seed: int) -> tuple[int, di
     for t, frame in enumerate(seq.frames):
         owners = [oid for oid in seq.boxes if seq.boxes[oid][t] is not None]
         dets = [
-            Detection(tuple(np.asarray(seq.boxes[oid][t]) + rng.normal(0, 1.0, 4)), seq.labels[oid], 0.9)
+            ScoredBox(tuple(np.asarray(seq.boxes[oid][t]) + rng.normal(0, 1.0, 4)), seq.labels[oid], 0.9)
             for oid in owners
         ]
         for oid, track_id in zip(owners, tracker.update(dets, frame), strict=True):
@@ -78,8 +78,8 @@ def test_ids_stay_the_same_through_a_crossing_seen_from_a_swaying_uav() -> None:
 
 def test_new_tracks_get_an_id_once_confirmed_and_single_false_alarms_never_do() -> None:
     tracker = ByteTracker(MotConfig(ego_motion=EgoMotionConfig(enabled=False)))
-    target = Detection((10.0, 10.0, 20.0, 20.0), "person", 0.9)
-    ghost = Detection((100.0, 100.0, 20.0, 20.0), "person", 0.9)
+    target = ScoredBox((10.0, 10.0, 20.0, 20.0), "person", 0.9)
+    ghost = ScoredBox((100.0, 100.0, 20.0, 20.0), "person", 0.9)
     assert tracker.update([target, ghost]) == [None, None]
     first = tracker.update([target])[0]
     assert first is not None
@@ -89,16 +89,16 @@ def test_new_tracks_get_an_id_once_confirmed_and_single_false_alarms_never_do() 
 
 def test_low_score_detections_keep_a_track_alive_but_do_not_start_one() -> None:
     tracker = ByteTracker(MotConfig(ego_motion=EgoMotionConfig(enabled=False)))
-    ids = [tracker.update([Detection((10.0 + 2 * t, 10.0, 20.0, 20.0), "person", 0.9)])[0] for t in range(3)]
-    weak = [tracker.update([Detection((16.0 + 2 * t, 10.0, 20.0, 20.0), "person", 0.3)])[0] for t in range(3)]
+    ids = [tracker.update([ScoredBox((10.0 + 2 * t, 10.0, 20.0, 20.0), "person", 0.9)])[0] for t in range(3)]
+    weak = [tracker.update([ScoredBox((16.0 + 2 * t, 10.0, 20.0, 20.0), "person", 0.3)])[0] for t in range(3)]
     assert weak == [ids[-1]] * 3
-    assert tracker.update([Detection((200.0, 10.0, 20.0, 20.0), "person", 0.3)]) == [None]
-    assert tracker.update([Detection((200.0, 10.0, 20.0, 20.0), "person", 0.3)]) == [None]
+    assert tracker.update([ScoredBox((200.0, 10.0, 20.0, 20.0), "person", 0.3)]) == [None]
+    assert tracker.update([ScoredBox((200.0, 10.0, 20.0, 20.0), "person", 0.3)]) == [None]
 
 
 def test_a_lost_track_is_found_again_with_its_id_then_forgotten_after_max_lost_frames() -> None:
     tracker = ByteTracker(MotConfig(max_lost_frames=3, ego_motion=EgoMotionConfig(enabled=False)))
-    det = Detection((50.0, 50.0, 20.0, 20.0), "vehicle", 0.9)
+    det = ScoredBox((50.0, 50.0, 20.0, 20.0), "vehicle", 0.9)
     tracker.update([det])
     track_id = tracker.update([det])[0]
     for _ in range(2):
@@ -115,21 +115,21 @@ def test_a_lost_track_is_found_again_with_its_id_then_forgotten_after_max_lost_f
 def test_detections_of_another_label_do_not_take_over_a_track() -> None:
     tracker = ByteTracker(MotConfig(ego_motion=EgoMotionConfig(enabled=False)))
     box = (50.0, 50.0, 20.0, 20.0)
-    tracker.update([Detection(box, "vehicle", 0.9)])
-    vehicle = tracker.update([Detection(box, "vehicle", 0.9)])[0]
-    tracker.update([Detection(box, "person", 0.9)])
-    person = tracker.update([Detection(box, "person", 0.9)])[0]
+    tracker.update([ScoredBox(box, "vehicle", 0.9)])
+    vehicle = tracker.update([ScoredBox(box, "vehicle", 0.9)])[0]
+    tracker.update([ScoredBox(box, "person", 0.9)])
+    person = tracker.update([ScoredBox(box, "person", 0.9)])[0]
     assert vehicle is not None and person is not None and person != vehicle
 
 
 def test_cameras_have_their_own_tracks_and_ids() -> None:
     mot = MultiObjectTracking(MotConfig(confirm_hits=1, ego_motion=EgoMotionConfig(enabled=False)))
-    det = Detection((50.0, 50.0, 20.0, 20.0), "vehicle", 0.9)
+    det = ScoredBox((50.0, 50.0, 20.0, 20.0), "vehicle", 0.9)
     [a1] = mot.update("uav1/rgb", [det])
     [b1] = mot.update("mast1/rgb", [det])
     assert a1 is not None and b1 is not None and a1.startswith("uav1.rgb.") and b1.startswith("mast1.rgb.")
     assert a1.endswith("-m1") and b1.endswith("-m1") and a1 != b1
-    a2, again = mot.update("uav1/rgb", [Detection((150.0, 50.0, 20.0, 20.0), "vehicle", 0.9), det])
+    a2, again = mot.update("uav1/rgb", [ScoredBox((150.0, 50.0, 20.0, 20.0), "vehicle", 0.9), det])
     assert again == a1 and a2 == a1[: -len("1")] + "2"
     mot.forget("uav1/rgb")
     [after] = mot.update("uav1/rgb", [det])

@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from evaluation.tracking import synthetic
-from services.tracking.boxes import Box, Detection, iou
+from services.tracking.boxes import Box, ScoredBox, iou
 from services.tracking.frames import Frame
 from services.tracking.single import (
     SingleTracking,
@@ -144,11 +144,11 @@ def test_target_that_vanishes_is_lost_then_reacquired_from_a_matching_detection(
         states.append(updates[0].state)
         if t == 12:
             # A detection of the right label where the target was, but it is not there: no match.
-            assert session.reacquire("cam", t, [Detection(_box(1, 8), "vehicle", 0.9)]) == []
+            assert session.reacquire("cam", t, [ScoredBox(_box(1, 8), "vehicle", 0.9)]) == []
         if t == 16:
-            wrong = [Detection(_box(1, t), "person", 0.9), Detection(_box(2, t), "vehicle", 0.9)]
+            wrong = [ScoredBox(_box(1, t), "person", 0.9), ScoredBox(_box(2, t), "vehicle", 0.9)]
             assert session.reacquire("cam", t, wrong) == []
-            reacquired = session.reacquire("cam", t - 1, [*wrong, Detection(_box(1, t - 1), "vehicle", 0.8)])
+            reacquired = session.reacquire("cam", t - 1, [*wrong, ScoredBox(_box(1, t - 1), "vehicle", 0.8)])
     assert track is not None
     assert TrackState.LOST in states[6:10]
     assert all(s is TrackState.TRACKING for s in states[:6])

@@ -1,4 +1,4 @@
-// Event snapshots fetched with the session token and shown as object URLs (revoked when evicted).
+// Object snapshots fetched with the session token and shown as object URLs (revoked when evicted).
 
 export class Snapshots {
   constructor(api, max = 100) {
@@ -9,16 +9,16 @@ export class Snapshots {
 
   /** Whether the back end serves snapshots at all (from its OpenAPI document). */
   get available() {
-    return this.api.has("/events/{event_id}/snapshot") || this.api.has("/events/{id}/snapshot");
+    return this.api.has("/objects/{event_id}/snapshot");
   }
 
-  /** Put event `id`'s snapshot into `img` (once fetched); nothing when there is none. */
+  /** Put object `id`'s snapshot into `img` (once fetched); nothing when there is none. */
   async show(id, img) {
     let url = this.cache.get(id);
     if (url === undefined) {
       this.cache.set(id, null);
       try {
-        const res = await this.api.request("GET", `/events/${encodeURIComponent(id)}/snapshot`, { raw: true });
+        const res = await this.api.request("GET", `/objects/${encodeURIComponent(id)}/snapshot`, { raw: true });
         url = res.status === 204 ? null : URL.createObjectURL(await res.blob()); // 204: no snapshot yet
       } catch {
         url = null;

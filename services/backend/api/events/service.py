@@ -8,7 +8,7 @@ from typing import Any
 
 from services.backend.api.events.models import EventQuery
 from services.backend.http import formats
-from services.backend.store import events
+from services.backend.store import fixes
 from services.backend.store.database import Db
 from services.backend.store.documents import to_model
 from services.backend.store.query import Window
@@ -49,7 +49,7 @@ CSV_COLUMNS = (
 
 
 def _where(query: EventQuery) -> dict[str, Any]:
-    return events.conditions(
+    return fixes.conditions(
         labels=[v.value for v in query.label or []],
         assets=query.asset,
         cameras=query.camera,
@@ -62,19 +62,19 @@ def _where(query: EventQuery) -> dict[str, Any]:
 
 def list_events(*, db: Db, query: EventQuery, window: Window) -> tuple[list[LocalizedObject], str | None]:
     """A page of events and the sort key to continue after."""
-    docs, after = events.find_page(db, where=_where(query), window=window, limit=query.limit)
+    docs, after = fixes.find_page(db, where=_where(query), window=window, limit=query.limit)
     return [to_model(LocalizedObject, d) for d in docs], after
 
 
 def export_rows(*, db: Db, query: EventQuery, window: Window, max_rows: int) -> Iterator[dict[str, Any]]:
     """Every matching event (up to ``max_rows``) as a flat CSV row."""
-    for doc in islice(events.find_all(db, where=_where(query), window=window), max_rows):
+    for doc in islice(fixes.find_all(db, where=_where(query), window=window), max_rows):
         yield formats.flatten(to_model(LocalizedObject, doc).model_dump(mode="json"))
 
 
 def get_event(*, db: Db, event_id: str) -> LocalizedObject | None:
     """One event by id."""
-    doc = events.get(db, event_id=event_id)
+    doc = fixes.get(db, event_id=event_id)
     return None if doc is None else to_model(LocalizedObject, doc)
 
 

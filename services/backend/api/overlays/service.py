@@ -19,7 +19,7 @@ from services.backend.http.errors import ApiError
 from services.backend.overlays.features import Feature, OverlayError, Parsed, polygons
 from services.backend.overlays.geojson import feature_dict, write_geojson
 from services.backend.overlays.kml import write_kml
-from services.backend.store import objects, overlays
+from services.backend.store import object_events, overlays
 from services.backend.store.database import Db
 from services.backend.store.keys import sort_key
 from services.backend.store.query import Window
@@ -161,8 +161,8 @@ def _time(value: Any) -> datetime | None:
 def object_features(db: Db, window: Window) -> list[Feature]:
     """Objects last seen in the window: a point at the newest position each."""
     out: list[Feature] = []
-    for doc in _paged(lambda **kw: objects.find_page(db, **kw), {}, window):
-        e = objects.to_event(doc)
+    for doc in _paged(lambda **kw: object_events.find_page(db, **kw), {}, window):
+        e = object_events.to_event(doc)
         p = e.position
         props = {
             "event_id": e.event_id,
