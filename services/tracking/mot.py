@@ -43,6 +43,9 @@ class MotConfig(BaseModel):
         default=2, ge=1, title="Minimum age: matched frames before a track is confirmed (gets an id, becomes an object)"
     )
     max_lost_frames: int = Field(default=30, ge=0, title="Frames a lost track is kept for re-finding")
+    max_gap_frames: int = Field(
+        default=8, ge=1, title="Most camera frames one gap between detected frames counts for (the detector skipped)"
+    )
     position_noise: float = Field(default=0.05, gt=0, title="Kalman position noise, in box sizes")
     velocity_noise: float = Field(default=0.00625, gt=0, title="Kalman velocity noise, in box sizes per frame")
     ego_motion: EgoMotionConfig = Field(default_factory=EgoMotionConfig, title="Camera motion compensation")
@@ -89,18 +92,26 @@ class ByteTracker:
         """Every live track, tentative and lost included."""
         return list(self._tracks)
 
-    def update(self, detections: Sequence[ScoredBox], image: np.ndarray | None = None) -> list[int | None]:
+    def update(
+        self, detections: Sequence[ScoredBox], image: np.ndarray | None = None, frames: int = 1
+    ) -> list[int | None]:
         """Associate one frame's detections; returns each detection's track id (None while tentative).
 
         ``image`` is the frame the detections were made on; with it the camera's motion is compensated.
+        ``frames`` is how many camera frames passed since the last detected one (more than 1 when the detector
+        skipped frames, as it does under load): the tracks are predicted that far, a lost track ages by as many
+        frames, and the boxes are grown for matching in step with how far a target may have gone meanwhile
+        (a tentative track has no velocity yet, so its growth is linear in the gap).
         """
         cfg = self.config
+        steps = max(1, min(frames, cfg.max_gap_frames))
         if image is not None and cfg.ego_motion.enabled:
             self.last_motion = self._ego.estimate(image, [d.box for d in detections])
         else:
             self.last_motion = np.eye(2, 3)
         for track in self._tracks:
-            track.kalman.predict(freeze_size=track.state is MotState.LOST)
+            for _ in range(steps):
+                track.kalman.predict(freeze_size=track.state is MotState.LOST)
             track.kalman.warp(self.last_motion)
 
         ids: list[int | None] = [None] * len(detections)
@@ -109,18 +120,21 @@ class ByteTracker:
         active = [t for t in self._tracks if t.state is not MotState.TENTATIVE]
         tentative = [t for t in self._tracks if t.state is MotState.TENTATIVE]
 
-        pairs, left_tracks, left_high = self._associate(active, detections, high, cfg.match_iou, cfg.fuse_score)
+        moving = cfg.match_buffer * float(np.sqrt(steps))
+        pairs, left_tracks, left_high = self._associate(active, detections, high, cfg.match_iou, cfg.fuse_score, moving)
         self._apply(pairs, detections, ids)
         confirmed_left = [t for t in left_tracks if t.state is MotState.CONFIRMED]
-        pairs, still_left, _ = self._associate(confirmed_left, detections, low, cfg.low_match_iou, False)
+        pairs, still_left, _ = self._associate(confirmed_left, detections, low, cfg.low_match_iou, False, moving)
         self._apply(pairs, detections, ids)
         for track in still_left:
             track.state = MotState.LOST
         for track in left_tracks:
             if track.state is MotState.LOST:
-                track.lost_frames += 1
+                track.lost_frames += steps
 
-        pairs, dropped, left_high = self._associate(tentative, detections, left_high, cfg.tentative_match_iou, False)
+        pairs, dropped, left_high = self._associate(
+            tentative, detections, left_high, cfg.tentative_match_iou, False, cfg.match_buffer * steps
+        )
         self._apply(pairs, detections, ids)
         for i in left_high:
             if detections[i].score >= cfg.new_track_score:
@@ -141,11 +155,11 @@ class ByteTracker:
         candidates: list[int],
         min_similarity: float,
         fuse_score: bool,
+        buffer: float,
     ) -> tuple[list[tuple[MotTrack, int]], list[MotTrack], list[int]]:
-        """Hungarian matching on IoU; returns the pairs, the tracks left and the detections left."""
+        """Hungarian matching on IoU of boxes grown by ``buffer``; returns the pairs, tracks left, detections left."""
         if not tracks or not candidates:
             return [], list(tracks), list(candidates)
-        buffer = self.config.match_buffer
         sim = iou_matrix(
             _grow(np.array([t.box for t in tracks]), buffer),
             _grow(np.array([detections[i].box for i in candidates]), buffer),
@@ -210,8 +224,13 @@ class MultiObjectTracking:
         self.config = config or MotConfig()
         self._cameras: dict[str, tuple[ByteTracker, str]] = {}
 
-    def update(self, camera: str, detections: Sequence[ScoredBox], image: np.ndarray | None = None) -> list[str | None]:
-        """Track ids for one frame's detections of ``camera`` (``asset/camera``); None while unconfirmed."""
+    def update(
+        self, camera: str, detections: Sequence[ScoredBox], image: np.ndarray | None = None, frames: int = 1
+    ) -> list[str | None]:
+        """Track ids for one frame's detections of ``camera`` (``asset/camera``); None while unconfirmed.
+
+        ``frames``: camera frames since the camera's last detected frame (see :meth:`ByteTracker.update`).
+        """
         entry = self._cameras.get(camera)
         if entry is None:
             asset, _, name = camera.partition("/")
@@ -221,7 +240,8 @@ class MultiObjectTracking:
             )
             logger.info("%s: multi-object track ids %s-m<n>", camera, entry[1])
         tracker, prefix = entry
-        return [None if n is None else identity.track_id(prefix, n) for n in tracker.update(detections, image)]
+        ids = tracker.update(detections, image, frames)
+        return [None if n is None else identity.track_id(prefix, n) for n in ids]
 
     def forget(self, camera: str) -> None:
         """Drop a camera's tracks (it went offline or moved to another instance); its next ids get a new epoch."""

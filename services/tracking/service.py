@@ -44,6 +44,7 @@ class TrackingService:
         self._frames: dict[str, dict[int, Frame]] = {}
         self._commands: dict[str, str] = {}
         self._latest_capture: dict[str, datetime] = {}
+        self._latest_seq: dict[str, int] = {}
         self.late_detections = 0
         self.by_issuer: Counter[str] = Counter()
         """Track commands handled, per the issuer each names (logged with each and at stop)."""
@@ -77,7 +78,8 @@ class TrackingService:
         Detections of a frame captured no later than the last one the camera's tracks have seen (a copy sent
         again, or a frame overtaken by a later one from another detection worker) are counted and left: a
         tracker stepped back in time would move every track the wrong way. Detections older than the
-        staleness budget are dropped (counted) the same way.
+        staleness budget are dropped (counted) the same way. The gap in frame numbers since the camera's last
+        detected frame tells the tracker how many frames the detector skipped.
         """
         ref = message.frame
         if not self.settings.serves(ref.asset, ref.camera) or not self.staleness.admit(ref.capture_time):
@@ -94,8 +96,11 @@ class TrackingService:
                 logger.debug("%s seq %d: detections of an earlier frame than the last; left", camera, ref.seq)
                 return []
             self._latest_capture[camera] = ref.capture_time
+            last_seq = self._latest_seq.get(camera)
+            self._latest_seq[camera] = ref.seq
+            gap = ref.seq - last_seq if last_seq is not None and ref.seq > last_seq else 1
             frame = self._frames.get(camera, {}).get(ref.seq)
-            ids = self.mot.update(camera, found, _pixels(frame))
+            ids = self.mot.update(camera, found, _pixels(frame), gap)
             out = self._tracked(message, ids)
             if found:
                 out += [self._message(u) for u in self.single.reacquire(camera, ref.seq, found)]

@@ -148,3 +148,33 @@ def test_long_names_give_hashed_scopes_within_the_id_length() -> None:
 def test_epochs_carry_the_start_second_and_differ_within_it() -> None:
     epochs = {identity.new_epoch(1_790_000_000.5) for _ in range(20)}
     assert len(epochs) == 20 and all(int(e[:-4], 36) == 1_790_000_000 for e in epochs)
+
+
+def _ids_when_every_nth_frame_is_detected(n: int, frames_told: int) -> list[int | None]:
+    """A 12 x 24 px walker moving 4 px a frame, detected on every ``n``-th frame only (a detector under load)."""
+    tracker = ByteTracker(MotConfig(ego_motion=EgoMotionConfig(enabled=False)))
+    out: list[int | None] = []
+    for k in range(8):
+        x = 100.0 + 4.0 * n * k
+        out += tracker.update([ScoredBox((x, 50.0, 12.0, 24.0), "person", 0.9)], frames=frames_told)
+    return out
+
+
+def test_a_detector_that_skips_frames_still_confirms_and_keeps_one_id() -> None:
+    """Told how many frames went by, the tracker confirms the walker and keeps its id; counting one frame per
+    detected frame, every detection is too far from the last for a tentative track, and none is confirmed."""
+    told = _ids_when_every_nth_frame_is_detected(5, frames_told=5)
+    assert told[0] is None and all(i is not None for i in told[1:]) and len(set(told[1:])) == 1
+    assert _ids_when_every_nth_frame_is_detected(5, frames_told=1) == [None] * 8
+
+
+def test_a_gap_ages_a_lost_track_by_its_frames() -> None:
+    """A lost track is forgotten after ``max_lost_frames`` camera frames, however few of them were detected."""
+    tracker = ByteTracker(MotConfig(ego_motion=EgoMotionConfig(enabled=False), max_lost_frames=6, max_gap_frames=8))
+    for _ in range(3):
+        tracker.update([ScoredBox((10.0, 10.0, 20.0, 20.0), "vehicle", 0.9)])
+    assert [t.state for t in tracker.tracks] == [MotState.CONFIRMED]
+    tracker.update([], frames=4)
+    assert [(t.state, t.lost_frames) for t in tracker.tracks] == [(MotState.LOST, 4)]
+    tracker.update([], frames=4)
+    assert tracker.tracks == []
