@@ -46,8 +46,9 @@ ROOT = Path(__file__).resolve().parents[1]
 if str(ROOT) not in sys.path:
     sys.path.insert(0, str(ROOT))
 
-from bench.support.browser import CHROMIUM_ARGS, require_chromium  # noqa: E402
+from bench.support.browser import headless_chromium, require_chromium  # noqa: E402
 from bench.support.polling import wait_until  # noqa: E402
+from bench.support.renders import RENDER_OBSERVER  # noqa: E402
 from bench.support.stack import RunningStack, demo_stack  # noqa: E402
 
 logger = logging.getLogger("bench.e2e")
@@ -78,40 +79,11 @@ FIRST_FRAME_TIMEOUT_S = 30.0
 FIRST_FIX_TIMEOUT_S = 120.0
 SETTLE_S, SETTLE_MAX_S = 2.0, 30.0
 """After the window, wait until nothing new was drawn for SETTLE_S (at most SETTLE_MAX_S): late fixes count."""
-HAS_ROWS = "window.__bench.renders.some((r) => r.kind === 'list')"
-OBSERVER = r"""
+HAS_ROWS = "window.__renders.some((r) => r.kind === 'list')"
+VIDEO_OBSERVER = r"""
 (() => {
-  const bench = { renders: [], selectedAt: null, firstFrameAt: null, frames: 0 };
+  const bench = { selectedAt: null, firstFrameAt: null, frames: 0 };
   window.__bench = bench;
-  const SELECTOR = "[data-capture-time], #event-list time[datetime]";
-  const kindOf = (node) =>
-    node.closest("#event-list") ? "list"
-    : node.closest(".leaflet-marker-pane") ? "marker"
-    : node.closest("canvas") ? "box" : null;
-  const record = (node) => {
-    const item = node.closest("[data-id]");
-    const kind = kindOf(node);
-    const time = node.dataset.captureTime || node.getAttribute("datetime");
-    if (!item || !kind || !time) return;
-    const capture = Date.parse(time);
-    const id = item.dataset.id;
-    requestAnimationFrame(() => bench.renders.push({ kind, id, capture_ms: capture, at_ms: Date.now() }));
-  };
-  new MutationObserver((mutations) => {
-    for (const m of mutations) {
-      if (m.type === "attributes") {
-        if (m.target.isConnected) record(m.target);
-        continue;
-      }
-      for (const n of m.addedNodes) {
-        if (n.nodeType !== Node.ELEMENT_NODE) continue;
-        if (n.matches(SELECTOR)) record(n);
-        for (const c of n.querySelectorAll(SELECTOR)) record(c);
-      }
-    }
-  }).observe(document, {
-    subtree: true, childList: true, attributes: true, attributeFilter: ["data-capture-time", "datetime"],
-  });
   document.addEventListener("change", (e) => {
     if (e.target.id !== "camera-select" || !e.target.value) return;
     const video = document.querySelector("video.video");
@@ -127,6 +99,7 @@ OBSERVER = r"""
   }, true);
 })();
 """
+"""Stamps the camera's selection and each frame the video element presents into ``window.__bench``."""
 
 
 def percentile(values: list[float], q: float) -> float | None:
@@ -183,10 +156,10 @@ def stages(stack: RunningStack, token: str) -> str:
 def settle(page: Any) -> None:
     """Wait until the page has drawn nothing new for ``SETTLE_S`` (at most ``SETTLE_MAX_S``)."""
     deadline = time.monotonic() + SETTLE_MAX_S
-    count = page.evaluate("window.__bench.renders.length")
+    count = page.evaluate("window.__renders.length")
     while time.monotonic() < deadline:
         time.sleep(SETTLE_S)
-        now = page.evaluate("window.__bench.renders.length")
+        now = page.evaluate("window.__renders.length")
         if now == count:
             return
         count = now
@@ -218,18 +191,16 @@ def first_camera(page: Any, timeout_s: float) -> str:
 
 def run(seconds: float) -> dict[str, Any]:
     """Boot the stack, watch the workstation for ``seconds`` after the first frame; the JSON figures."""
-    from playwright.sync_api import sync_playwright
-
     if not (WEBUI_DIST / "index.html").is_file():
         raise SystemExit("webui/dist is not built: run `make webui`")
-    chromium = require_chromium()
+    require_chromium()
     booted = time.monotonic()
     with tempfile.TemporaryDirectory(prefix="inus-bench-e2e-") as tmp, demo_stack(Path(tmp)) as stack:
         ready_s = time.monotonic() - booted
-        with sync_playwright() as pw:
-            browser = pw.chromium.launch(executable_path=chromium, args=CHROMIUM_ARGS, headless=True)
+        with headless_chromium() as browser:
             page = browser.new_page(viewport={"width": 1600, "height": 900})
-            page.add_init_script(OBSERVER)
+            page.add_init_script(RENDER_OBSERVER)
+            page.add_init_script(VIDEO_OBSERVER)
             token = login(page, stack)
             camera = first_camera(page, 120.0)
             page.select_option("#camera-select", "")
@@ -252,12 +223,12 @@ def run(seconds: float) -> dict[str, Any]:
             end = datetime.now(UTC)
             settle(page)
             bench = page.evaluate("window.__bench")
-            browser.close()
+            rendered = page.evaluate("window.__renders")
         stored = stored_fixes(stack, token, start, end)
     since, until = start.timestamp() * 1000, end.timestamp() * 1000
-    rows = list(first_renders(bench["renders"], "list", since, until).values())
-    markers = list(first_renders(bench["renders"], "marker", since, until).values())
-    boxes = list(first_renders(bench["renders"], "box", since, until).values())
+    rows = list(first_renders(rendered, "list", since, until).values())
+    markers = list(first_renders(rendered, "marker", since, until).values())
+    boxes = list(first_renders(rendered, "box", since, until).values())
     return {
         "camera": camera,
         "seconds": seconds,

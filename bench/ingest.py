@@ -50,7 +50,7 @@ from aiortc.codecs.base import Decoder  # noqa: E402
 from aiortc.jitterbuffer import JitterFrame  # noqa: E402
 from av.frame import Frame  # noqa: E402
 
-from bench.support.browser import CHROMIUM_ARGS, require_chromium  # noqa: E402
+from bench.support.browser import headless_chromium  # noqa: E402
 from bench.support.servers import local_mosquitto  # noqa: E402
 from services.ingest.alignment import PoseBuffer  # noqa: E402
 from services.ingest.analysis import AnalysisPublisher, Captured  # noqa: E402
@@ -410,10 +410,7 @@ def page_server() -> Iterator[str]:
 
 def glass_to_glass(origin: str, url: str, seconds: float) -> dict[str, Any]:
     """Play the stream in headless Chromium and collect the latency of each displayed frame."""
-    from playwright.sync_api import sync_playwright
-
-    with sync_playwright() as p:
-        browser = p.chromium.launch(executable_path=require_chromium(), args=CHROMIUM_ARGS)
+    with headless_chromium() as browser:
         page = browser.new_page(viewport={"width": WIDTH, "height": HEIGHT})
         page.goto(origin + "/")
         t0 = time.monotonic()
@@ -425,7 +422,6 @@ def glass_to_glass(origin: str, url: str, seconds: float) -> dict[str, Any]:
         latencies = page.evaluate("window.latencies")
         displayed = page.evaluate("window.displayed")
         misreads = page.evaluate("window.misreads")
-        browser.close()
     ordered = sorted(latencies)
     return {
         "samples": len(ordered),

@@ -38,7 +38,7 @@ import morecantile  # noqa: E402
 import numpy as np  # noqa: E402
 
 from bench.support.backend import OFFICER, WEBUI_DIST, served_backend  # noqa: E402
-from bench.support.browser import CHROMIUM_ARGS, require_chromium  # noqa: E402
+from bench.support.browser import headless_chromium  # noqa: E402
 from bench.support.servers import servers  # noqa: E402
 from services.backend.basemaps.mbtiles import write_mbtiles  # noqa: E402
 from services.sim.basemap import world_orthophoto  # noqa: E402
@@ -205,12 +205,9 @@ def raw_reads(path: Path, keys: list[tuple[int, int, int]]) -> list[float]:
 
 def first_paints(url: str, runs: int) -> list[float]:
     """Login-to-full-map times (ms) in fresh browser contexts."""
-    from playwright.sync_api import sync_playwright
-
     out: list[float] = []
     user, password = OFFICER
-    with sync_playwright() as pw:
-        browser = pw.chromium.launch(executable_path=require_chromium(), args=CHROMIUM_ARGS, headless=True)
+    with headless_chromium() as browser:
         for _ in range(runs):
             context = browser.new_context(viewport={"width": 1600, "height": 900})
             page = context.new_page()
@@ -223,7 +220,6 @@ def first_paints(url: str, runs: int) -> list[float]:
             done = page.wait_for_function(PAINT_DONE, polling="raf", timeout=30_000).json_value()
             out.append(float(done) - float(start))
             context.close()
-        browser.close()
     return out
 
 

@@ -18,7 +18,7 @@ from typing import Any
 
 import pytest
 
-from bench.support.browser import CHROMIUM, CHROMIUM_ARGS
+from bench.support.browser import CHROMIUM, headless_chromium
 from bench.support.stack import demo_stack
 from tests.acceptance.shipped import Stack
 
@@ -74,14 +74,8 @@ def browser() -> Iterator[Any]:
     """Headless Debian Chromium through Playwright."""
     if shutil.which(CHROMIUM) is None:
         pytest.fail("Debian's chromium is missing: apt-get install chromium (make system-deps)")
-    from playwright.sync_api import sync_playwright
-
-    with sync_playwright() as pw:
-        b = pw.chromium.launch(executable_path=CHROMIUM, args=CHROMIUM_ARGS, headless=True)
-        try:
-            yield b
-        finally:
-            b.close()
+    with headless_chromium() as b:
+        yield b
 
 
 @pytest.fixture(scope="module")

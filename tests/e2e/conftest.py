@@ -10,12 +10,12 @@ from typing import Any
 
 import pytest
 
-from bench.support.browser import CHROMIUM, CHROMIUM_ARGS
+from bench.support.browser import CHROMIUM, headless_chromium
+from bench.support.renders import RENDER_OBSERVER
 from shared.contracts import topics
 from shared.contracts.base import Message
 from tests.e2e import messages as m
 from tests.e2e.harness import WEBUI_DIST, Platform, artifacts_dir, start_platform
-from tests.e2e.observe import RENDER_OBSERVER
 from tests.fixtures.mosquitto import DevBroker
 
 ASSET, CAMERA = "uav1", "eo"
@@ -78,14 +78,8 @@ def browser() -> Iterator[Any]:
     """Headless Debian Chromium through Playwright."""
     if shutil.which(CHROMIUM) is None:
         pytest.fail("Debian's chromium is missing: apt-get install chromium (make system-deps)")
-    from playwright.sync_api import sync_playwright
-
-    with sync_playwright() as pw:
-        b = pw.chromium.launch(executable_path=CHROMIUM, args=CHROMIUM_ARGS, headless=True)
-        try:
-            yield b
-        finally:
-            b.close()
+    with headless_chromium() as b:
+        yield b
 
 
 class Session:
