@@ -4,10 +4,9 @@ dead letters, shared subscriptions, and the production broker's ACL for the serv
 from __future__ import annotations
 
 import base64
-import threading
 import time
 import uuid
-from collections.abc import Callable, Iterator
+from collections.abc import Iterator
 from pathlib import Path
 
 import numpy as np
@@ -16,38 +15,17 @@ import pytest
 
 from services.localization.fixes import output_id
 from services.localization.service import SERVICE, LocalizationService, subscribe
-from shared.bus import Bus, BusSettings, Delivery
+from shared.bus import Bus, BusSettings
 from shared.contracts import topics
 from shared.contracts.deadletter import DeadLetter
 from shared.contracts.detections import Detections
-from shared.contracts.localization import LocalizedObject
 from tests.fixtures.mosquitto import DevBroker, SecuredBroker
+from tests.integration.inbox import Inbox
 from tests.unit.localization import loc_builders as b
 
 pytestmark = pytest.mark.broker
 
 WAIT_S = 10.0
-
-
-class Inbox:
-    """Messages received by a subscription, with a bounded wait."""
-
-    def __init__(self) -> None:
-        self.items: list[Delivery] = []
-        self._cond = threading.Condition()
-
-    def __call__(self, delivery: Delivery) -> None:
-        with self._cond:
-            self.items.append(delivery)
-            self._cond.notify_all()
-
-    def wait_for(self, predicate: Callable[[list[Delivery]], bool], timeout: float = WAIT_S) -> bool:
-        with self._cond:
-            return self._cond.wait_for(lambda: predicate(self.items), timeout)
-
-    def with_id(self, message_id: str) -> list[LocalizedObject]:
-        with self._cond:
-            return [d.message for d in self.items if d.message.id == message_id]  # type: ignore[misc]
 
 
 class Running:
@@ -118,7 +96,7 @@ def client(running: Running, inbox: Inbox, topic_filter: str, settings: BusSetti
 def test_detections_become_localized_objects_with_stable_ids(running: Running, tmp_path: Path) -> None:
     truth, message = scene(tmp_path)
     running.service(tmp_path)
-    inbox = Inbox()
+    inbox = Inbox(WAIT_S)
     sender = client(running, inbox, topics.Filters.LOCALIZED)
     warm_up(sender, inbox, message)
     sender.publish(topics.detections("uav1", "rgb"), message)
@@ -141,7 +119,7 @@ def test_detections_become_localized_objects_with_stable_ids(running: Running, t
 def test_a_frame_without_interior_orientation_is_dead_lettered(running: Running, tmp_path: Path) -> None:
     _, message = scene(tmp_path, n=1)
     running.service(tmp_path)
-    inbox, letters = Inbox(), Inbox()
+    inbox, letters = Inbox(WAIT_S), Inbox(WAIT_S)
     sender = client(running, inbox, topics.Filters.LOCALIZED)
     client(running, letters, topics.dead_letter(SERVICE))
     warm_up(sender, inbox, message)
@@ -157,7 +135,7 @@ def test_a_frame_without_interior_orientation_is_dead_lettered(running: Running,
 def test_workers_of_the_share_group_split_the_inputs(running: Running, tmp_path: Path) -> None:
     _, message = scene(tmp_path, n=1)
     workers = [running.service(tmp_path), running.service(tmp_path)]
-    inbox = Inbox()
+    inbox = Inbox(WAIT_S)
     sender = client(running, inbox, topics.Filters.LOCALIZED)
     warm_up(sender, inbox, message)
     time.sleep(0.3)  # the second worker's subscription too
@@ -184,7 +162,7 @@ def test_the_service_account_may_do_its_work_under_the_production_acl(
     try:
         _, message = scene(tmp_path, n=1)
         running.service(tmp_path)
-        inbox = Inbox()
+        inbox = Inbox(WAIT_S)
         reader = client(running, inbox, topics.Filters.LOCALIZED, account(mqtt_broker.backend.username))
         sender = running.bus("detection", account("detection"), persistent=False)
         sender.start()

@@ -3,9 +3,7 @@ was away is dropped, acknowledged (never delivered again) and counted in the ser
 
 from __future__ import annotations
 
-import threading
 import uuid
-from collections.abc import Callable
 from datetime import timedelta
 from pathlib import Path
 
@@ -20,6 +18,7 @@ from shared.contracts.assets import ServiceStatus
 from shared.contracts.base import utc_now
 from shared.contracts.detections import Detections
 from tests.fixtures.mosquitto import DevBroker
+from tests.integration.inbox import Inbox
 from tests.unit.localization import loc_builders as b
 
 pytestmark = pytest.mark.broker
@@ -27,23 +26,6 @@ pytestmark = pytest.mark.broker
 WAIT_S = 15.0
 OLD = 20
 FRESH = 5
-
-
-class Inbox:
-    """Deliveries of one subscription, with a bounded wait."""
-
-    def __init__(self) -> None:
-        self.items: list[Delivery] = []
-        self._cond = threading.Condition()
-
-    def __call__(self, delivery: Delivery) -> None:
-        with self._cond:
-            self.items.append(delivery)
-            self._cond.notify_all()
-
-    def wait_for(self, predicate: Callable[[list[Delivery]], bool], timeout: float = WAIT_S) -> bool:
-        with self._cond:
-            return self._cond.wait_for(lambda: predicate(self.items), timeout)
 
 
 def captured(message: Detections, age_s: float) -> Detections:
@@ -71,7 +53,7 @@ def test_a_backlog_of_old_detections_is_dropped_counted_and_acknowledged(
         assert bus.wait_connected(WAIT_S), bus.last_error
         return bus, service
 
-    outputs, statuses = Inbox(), Inbox()
+    outputs, statuses = Inbox(WAIT_S), Inbox(WAIT_S)
     watcher = Bus(settings, service="tester", instance=uuid.uuid4().hex[:12], persistent=False)
     watcher.subscribe(topics.Filters.LOCALIZED, outputs)
     watcher.subscribe(topics.service_status(SERVICE, instance), statuses)
