@@ -3,14 +3,10 @@
 from __future__ import annotations
 
 import argparse
-import contextlib
 import json
 import logging
-import signal
 import sys
-from types import FrameType
-
-from pydantic import ValidationError
+import threading
 
 from services.backend.app import API_VERSION, TITLE, route_specs
 from services.backend.config import BackendSettings
@@ -18,14 +14,10 @@ from services.backend.http.openapi import document
 from services.backend.server import HttpServer
 from services.backend.service import Backend
 from shared.bus import BusSettings
-from shared.runtime import configure_logging
+from shared.runtime import run_service
 from shared.settings import env_name
 
 logger = logging.getLogger("services.backend")
-
-
-def _terminate(_signum: int, _frame: FrameType | None) -> None:
-    raise SystemExit(0)
 
 
 def workstation_line(url: str, settings: BackendSettings, generated_password: str | None) -> str:
@@ -39,32 +31,35 @@ def workstation_line(url: str, settings: BackendSettings, generated_password: st
     return f"INUS workstation: {url}  login: {login}"
 
 
+def serve(settings: BackendSettings, bus_settings: BusSettings, stop: threading.Event) -> int:
+    """Start ingest and the HTTP server, print the workstation line, serve until ``stop``, then stop both."""
+    backend = Backend(settings, bus_settings)
+    server: HttpServer | None = None
+    try:
+        backend.start()
+        try:
+            server = HttpServer(backend.app, settings).start()
+        except OSError as exc:
+            print(f"backend: cannot listen on {settings.host}:{settings.port}: {exc.strerror or exc}", file=sys.stderr)
+            return 1
+        print(workstation_line(server.public_url, settings, backend.generated_password), flush=True)
+        stop.wait()
+    finally:
+        if server is not None:
+            server.stop()
+        backend.stop()
+    return 0
+
+
 def main(argv: list[str] | None = None) -> int:
-    """Run until SIGTERM or Ctrl-C; ``--openapi`` prints the OpenAPI document instead."""
+    """Run until SIGTERM or Ctrl-C; ``--openapi`` prints the OpenAPI document instead; exit 1 on a bad setting."""
     parser = argparse.ArgumentParser(prog="python -m services.backend", description=__doc__.splitlines()[0])
     parser.add_argument("--openapi", action="store_true", help="print the OpenAPI document and exit")
     args = parser.parse_args(argv)
     if args.openapi:
         print(json.dumps(document(route_specs(), title=TITLE, version=API_VERSION), indent=2))
         return 0
-    configure_logging()
-    try:
-        settings = BackendSettings()
-        bus_settings = BusSettings()
-    except ValidationError as exc:
-        print(f"invalid back-end configuration:\n{exc}", file=sys.stderr)
-        return 2
-    backend = Backend(settings, bus_settings)
-    signal.signal(signal.SIGTERM, _terminate)
-    try:
-        with contextlib.suppress(KeyboardInterrupt):
-            backend.start()
-            server = HttpServer(backend.app, settings)
-            print(workstation_line(server.public_url, settings, backend.generated_password), flush=True)
-            server.run()
-    finally:
-        backend.stop()
-    return 0
+    return run_service("backend", BackendSettings, serve)
 
 
 if __name__ == "__main__":
