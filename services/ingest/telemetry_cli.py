@@ -15,33 +15,21 @@ import logging
 import os
 import sys
 from collections.abc import Iterable
-from datetime import datetime, timedelta
 from pathlib import Path
-from typing import TextIO, get_args
+from typing import TextIO
 
-from shared.protocols import ProtocolError, TelemetryFormat, read_telemetry_file
 from shared.protocols.errors import Problem
+from shared.protocols.file_cli import add_file_arguments, read_file_or_say
 
 logger = logging.getLogger(__name__)
 
 EXIT_OK, EXIT_DAMAGED, EXIT_UNREADABLE = 0, 1, 2
 
 
-def _start_time(text: str) -> datetime:
-    value = datetime.fromisoformat(text)
-    if value.tzinfo is None:
-        raise argparse.ArgumentTypeError("give the time zone, e.g. 2024-05-01T10:00:00+00:00")
-    return value
-
-
 def build_parser() -> argparse.ArgumentParser:
     """Arguments of ``inus telemetry``."""
     parser = argparse.ArgumentParser(prog="inus telemetry", description=__doc__.splitlines()[0])
-    parser.add_argument("file", type=Path, help="telemetry file")
-    parser.add_argument("--format", choices=get_args(TelemetryFormat), help="skip detection and read as this format")
-    parser.add_argument("--asset", help="asset name in the samples (default: from the file name)")
-    parser.add_argument("--utc-offset", type=float, default=0.0, help="time zone of DJI SRT clocks (hours)")
-    parser.add_argument("--start-time", type=_start_time, help="anchor for SRT files without a clock (ISO 8601)")
+    add_file_arguments(parser, "telemetry file")
     return parser
 
 
@@ -89,20 +77,10 @@ def run(argv: list[str] | None, out: TextIO, err: TextIO) -> int:
     """Read the file, write samples to ``out`` and findings to ``err``; returns the exit status."""
     args = build_parser().parse_args(argv)
     path: Path = args.file
-    try:
-        samples, problems = read_telemetry_file(
-            path,
-            asset=args.asset,
-            fmt=args.format,
-            utc_offset=timedelta(hours=args.utc_offset),
-            start_time=args.start_time,
-        )
-    except ProtocolError as exc:
-        print(f"inus telemetry: {path}: {exc}", file=err)
+    read = read_file_or_say(args, "inus telemetry", err)
+    if read is None:
         return EXIT_UNREADABLE
-    except OSError as exc:
-        print(f"inus telemetry: cannot read {path}: {exc.strerror or exc}", file=err)
-        return EXIT_UNREADABLE
+    samples, problems = read
     _write_samples(out, (sample.to_json() for sample in samples))
     for problem in problems:
         print(f"inus telemetry: {path}: {_label(problem)}", file=err)

@@ -18,7 +18,6 @@ import argparse
 import json
 import logging
 import sys
-from datetime import datetime, timedelta
 from pathlib import Path
 from typing import Any, TextIO
 
@@ -26,7 +25,7 @@ from pydantic import ValidationError
 
 from services.localization.config import CameraSettings, EllipsoidGround, GridGround, LocalizationSettings
 from services.localization.georef import CORNER_NAMES, Georeferencer, GeorefSetup, SampleGeoref, summarise
-from shared.protocols import ProtocolError, read_telemetry_file
+from shared.protocols.file_cli import add_file_arguments, read_file_or_say
 
 logger = logging.getLogger(__name__)
 
@@ -51,17 +50,10 @@ def _size(text: str) -> tuple[int, int]:
     return int(w), int(h)
 
 
-def _start_time(text: str) -> datetime:
-    value = datetime.fromisoformat(text)
-    if value.tzinfo is None:
-        raise argparse.ArgumentTypeError("give the time zone, e.g. 2024-05-01T10:00:00+00:00")
-    return value
-
-
 def build_parser() -> argparse.ArgumentParser:
     """Arguments of ``inus georef``."""
     parser = argparse.ArgumentParser(prog="inus georef", description=__doc__.splitlines()[0])
-    parser.add_argument("file", type=Path, help="telemetry file (ST 0601 KLV or MPEG-TS, tlog, SRT, ...)")
+    add_file_arguments(parser, "telemetry file (ST 0601 KLV or MPEG-TS, tlog, SRT, ...)")
     parser.add_argument("--pixel", type=_pixel, action="append", default=[], help="also this pixel U,V (repeatable)")
     parser.add_argument("--json", action="store_true", help="JSON lines instead of text")
     parser.add_argument(
@@ -80,11 +72,7 @@ def build_parser() -> argparse.ArgumentParser:
         help="geoid height N (m) for MSL altitudes (default: the settings', else 0 when the ground is reported "
         "in MSL too, where it cancels)",
     )
-    parser.add_argument("--asset", help="asset name (default: from the file name)")
     parser.add_argument("--camera", default=DEFAULT_CAMERA, help="camera name in the localization settings")
-    parser.add_argument("--format", help="skip format detection (as inus telemetry)")
-    parser.add_argument("--utc-offset", type=float, default=0.0, help="time zone of DJI SRT clocks (hours)")
-    parser.add_argument("--start-time", type=_start_time, help="anchor for SRT files without a clock (ISO 8601)")
     parser.add_argument("--every", type=int, default=1, help="georeference one sample in N (default: all)")
     parser.add_argument(
         "--fail-above", type=float, help="exit 1 when the median centre distance exceeds this %% of the slant range"
@@ -157,20 +145,10 @@ def run(argv: list[str] | None, out: TextIO, err: TextIO) -> int:
     """Georeference the file's samples; returns the exit status."""
     args = build_parser().parse_args(argv)
     path: Path = args.file
-    try:
-        samples, problems = read_telemetry_file(
-            path,
-            asset=args.asset,
-            fmt=args.format,
-            utc_offset=timedelta(hours=args.utc_offset),
-            start_time=args.start_time,
-        )
-    except ProtocolError as exc:
-        print(f"inus georef: {path}: {exc}", file=err)
+    read = read_file_or_say(args, "inus georef", err)
+    if read is None:
         return EXIT_UNREADABLE
-    except OSError as exc:
-        print(f"inus georef: cannot read {path}: {exc.strerror or exc}", file=err)
-        return EXIT_UNREADABLE
+    samples, problems = read
     if not samples:
         print(f"inus georef: {path}: no readable telemetry sample", file=err)
         return EXIT_UNREADABLE
