@@ -207,11 +207,12 @@ def test_batched_acks_leave_for_what_was_handled_even_while_a_later_message_is_r
     connection drops while one is retried, the broker sends again that one and the later ones, never those
     handled before it (an acknowledgement still held at the drop would be lost and its message sent twice)."""
     sent = [telemetry(n=n) for n in range(12)]
-    stuck, release, queued = sent[5].id, threading.Event(), threading.Event()
+    stuck, release, holding, queued = sent[5].id, threading.Event(), threading.Event(), threading.Event()
     handled: list[str] = []
 
     def handler(delivery: Delivery) -> None:
         if delivery.message.id == sent[0].id:
+            holding.set()
             queued.wait(10)  # the other eleven then wait in the lane: the worker takes them as one batch
         if delivery.message.id == stuck and not release.is_set():
             raise TransientError("not now")
@@ -223,7 +224,9 @@ def test_batched_acks_leave_for_what_was_handled_even_while_a_later_message_is_r
     assert sub.wait_connected(10)
     time.sleep(0.2)
     pub = make_bus("pub14", persistent=False)
-    for message in sent:
+    pub.publish(topics.telemetry("uav1"), sent[0])
+    assert holding.wait(10)
+    for message in sent[1:]:
         pub.publish(topics.telemetry("uav1"), message).wait_for_publish(5)
     assert wait_until(lambda: sub.stats()["queued"] == len(sent) - 1)
     queued.set()
@@ -233,10 +236,9 @@ def test_batched_acks_leave_for_what_was_handled_even_while_a_later_message_is_r
     assert wait_until(lambda: sub.last_error is not None)
     assert wait_until(lambda: sub.connected and sub.last_error is None, timeout=15)
     release.set()
-    assert wait_until(lambda: {m.id for m in sent} <= set(handled))
-    time.sleep(0.5)
+    assert wait_until(lambda: handled.count(stuck) == 2), "retried on the old connection (its ack void), sent again"
+    time.sleep(0.3)
     assert [handled.count(m.id) for m in sent[:5]] == [1] * 5
-    assert handled.count(stuck) == 2, "retried on the old connection (its ack void), then sent again"
 
 
 def test_presence_is_retained_and_the_last_will_says_offline(make_bus: BusFactory) -> None:
