@@ -102,6 +102,9 @@ class Bus:
         }
         self._generation = 0
         self._connected = threading.Event()
+        self._subscribed = threading.Event()
+        """Set while every subscription sent on this connection has its SUBACK."""
+        self._awaiting_suback: set[int] = set()
         self._stopping = threading.Event()
         self._started = False
         self.last_error: str | None = None
@@ -138,6 +141,7 @@ class Bus:
         client.on_disconnect = self._on_disconnect
         client.on_message = self._on_message
         client.on_publish = self._on_publish
+        client.on_subscribe = self._on_subscribe
         return client
 
     def start(self) -> Bus:
@@ -161,8 +165,10 @@ class Bus:
         return self
 
     def wait_connected(self, timeout: float = 10.0) -> bool:
-        """Block until connected (and subscribed), or until ``timeout``; returns whether connected."""
-        return self._connected.wait(timeout)
+        """Block until connected and every subscription made so far is acknowledged by the broker (SUBACK), or
+        until ``timeout``; returns whether both happened (a message published after it reaches this bus)."""
+        deadline = time.monotonic() + timeout
+        return self._connected.wait(timeout) and self._subscribed.wait(max(0.0, deadline - time.monotonic()))
 
     @property
     def connected(self) -> bool:
@@ -257,7 +263,17 @@ class Bus:
             self._subs.append(sub)
             self._route_cache.clear()
         if self.connected:
-            self._client.subscribe(target, options=SubscribeOptions(qos=sub.qos, retainHandling=1))
+            self._send_subscribe(self._client, [(target, SubscribeOptions(qos=sub.qos, retainHandling=1))])
+
+    def _send_subscribe(self, client: mqtt.Client, requests: list[tuple[str, SubscribeOptions]]) -> None:
+        """SUBSCRIBE, and :meth:`wait_connected` waits for its SUBACK (the id is noted before one can arrive)."""
+        with self._lock:
+            self._subscribed.clear()
+            result, mid = client.subscribe(requests)
+            if result == mqtt.MQTT_ERR_SUCCESS and mid is not None:
+                self._awaiting_suback.add(mid)
+            elif not self._awaiting_suback:
+                self._subscribed.set()  # not sent (the connection just dropped): the next connect subscribes again
 
     # --- callbacks (network thread) -----------------------------------------------------------
 
@@ -269,8 +285,12 @@ class Bus:
         self._generation += 1
         with self._lock:
             subs = list(self._subs)
+        with self._lock:
+            self._awaiting_suback.clear()
+            self._subscribed.set()
         if subs:  # also when the session is present: Mosquitto 2.0 does not restore $share ones after a restart
-            client.subscribe([(s.subscribe_to, SubscribeOptions(qos=s.qos, retainHandling=1)) for s in subs])
+            requests = [(s.subscribe_to, SubscribeOptions(qos=s.qos, retainHandling=1)) for s in subs]
+            self._send_subscribe(client, requests)
         self._unrouted.connected()
         if self.presence is not None:
             topic, message = self.presence.online()
@@ -278,6 +298,15 @@ class Bus:
         self.last_error = None
         self._connected.set()
         logger.info("%s: connected to %s:%s", self.service, self.settings.host, self.settings.port)
+
+    def _on_subscribe(self, _c: mqtt.Client, _u: Any, mid: int, reasons: list[Any], _p: Any) -> None:
+        refused = [str(r) for r in reasons if getattr(r, "is_failure", False)]
+        if refused:
+            logger.warning("%s: the broker refused a subscription: %s", self.service, ", ".join(refused))
+        with self._lock:
+            self._awaiting_suback.discard(mid)
+            if not self._awaiting_suback:
+                self._subscribed.set()
 
     def _on_disconnect(self, _c: mqtt.Client, _u: Any, _f: Any, reason: Any, _p: Any) -> None:
         self._connected.clear()

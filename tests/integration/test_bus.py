@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import signal
 import socket
 import subprocess
 import threading
@@ -185,8 +186,7 @@ def test_a_persistent_consumer_gets_what_was_published_while_it_was_away(make_bu
     sub = make_bus("durable", start=False)
     sub.subscribe(topics.Filters.TELEMETRY, first)
     sub.start()
-    assert sub.wait_connected(10)
-    time.sleep(0.2)
+    assert sub.wait_connected(10)  # subscribed: the broker keeps the session's subscription from here on
     sub.stop()
     pub = make_bus("pub6", persistent=False)
     sent = [telemetry(n=n) for n in range(5)]
@@ -239,6 +239,40 @@ def test_batched_acks_leave_for_what_was_handled_even_while_a_later_message_is_r
     assert wait_until(lambda: handled.count(stuck) == 2), "retried on the old connection (its ack void), sent again"
     time.sleep(0.3)
     assert [handled.count(m.id) for m in sent[:5]] == [1] * 5
+
+
+def test_wait_connected_waits_for_the_brokers_suback(tmp_path: Path) -> None:
+    """``wait_connected`` means subscribed: with the broker paused (SIGSTOP) after the connection is up, a new
+    subscription has no SUBACK and the wait times out; once the broker goes on, it returns true and a message
+    published then is delivered."""
+    port = free_port()
+    conf = tmp_path / "mosquitto.conf"
+    conf.write_text(f"listener {port} 127.0.0.1\nallow_anonymous true\n")
+    binary = find_mosquitto()
+    assert binary is not None, "mosquitto is not installed"
+    broker = subprocess.Popen([binary, "-c", str(conf)], stderr=subprocess.DEVNULL)
+    settings = BusSettings(url=f"mqtt://127.0.0.1:{port}")
+    got = Collector()
+    sub = Bus(settings, service="tester", instance="suback", persistent=False)
+    pub = Bus(settings, service="tester", instance="suback-pub", persistent=False)
+    try:
+        assert wait_until(lambda: port_open("127.0.0.1", port), 10)
+        sub.start()
+        pub.start()
+        assert sub.wait_connected(10) and pub.wait_connected(10)
+        broker.send_signal(signal.SIGSTOP)
+        sub.subscribe(topics.telemetry("suback"), got)
+        assert not sub.wait_connected(1.0), "returned before the broker acknowledged the subscription"
+        broker.send_signal(signal.SIGCONT)
+        assert sub.wait_connected(10)
+        pub.publish(topics.telemetry("suback"), telemetry("suback")).wait_for_publish(5)
+        assert wait_until(lambda: len(got) == 1, timeout=5)
+    finally:
+        broker.send_signal(signal.SIGCONT)
+        sub.stop()
+        pub.stop()
+        broker.kill()
+        broker.wait(5)
 
 
 def test_presence_is_retained_and_the_last_will_says_offline(make_bus: BusFactory) -> None:

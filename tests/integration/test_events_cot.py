@@ -6,7 +6,6 @@ from __future__ import annotations
 import queue
 import socket
 import threading
-import time
 import uuid
 import xml.etree.ElementTree as ET
 from collections.abc import Iterator
@@ -194,8 +193,7 @@ def test_object_events_reach_the_tak_listener_as_valid_cot(mqtt_dev_broker: DevB
     life = Lifecycle(LifecycleSettings(update_interval_s=0.0), lambda: [])
     sent: list[ObjectEvent] = []
     with bus, publisher:
-        assert bus.wait_connected(10) and publisher.wait_connected(10)
-        time.sleep(0.3)  # subscription in place
+        assert bus.wait_connected(10) and publisher.wait_connected(10)  # subscribed
         for f in (fix(i, asset="uav1", camera="rgb", object_id="t5") for i in range(10)):
             life.observe(f)
             out = life.take()
@@ -233,8 +231,7 @@ def test_tracks_obstacles_and_assets_reach_the_listener_at_their_payload_positio
     reports = [report(group, k, [usv]) for k in range(3)]
     try:
         with bus, publisher:
-            assert bus.wait_connected(10) and publisher.wait_connected(10)
-            time.sleep(0.3)  # subscriptions in place
+            assert bus.wait_connected(10) and publisher.wait_connected(10)  # subscribed
             publish(publisher, [(topics.asset_status(a), status(a, k)) for a, k in kinds.items()])
             publish(publisher, [(topics.telemetry(a), s) for a, ss in samples.items() for s in ss])
             untracked = fix(0, asset=uav, camera="cam", object_id="0123abcd:0", tracked=False)
@@ -331,8 +328,7 @@ def test_cot_positions_match_the_back_end_store(mqtt_broker: SecuredBroker, mong
                 p.start()
             assert bus.wait_connected(10), bus.last_error
             assert all(p.wait_connected(10) for p in publishers.values())
-            assert backend.bus.wait_connected(10), backend.bus.last_error
-            time.sleep(0.3)  # subscriptions in place
+            assert backend.bus.wait_connected(10), backend.bus.last_error  # subscribed
             publish(publishers["ingest"], [(topics.asset_status(uav), status(uav, AssetKind.UAV))])
             publish(publishers["ingest"], [(topics.telemetry(uav), s) for s in samples])
             publish(publishers["localization"], [(topics.localized(uav, camera), f) for f in (*mot, *sot)])

@@ -63,8 +63,7 @@ def running(mqtt_broker: SecuredBroker) -> Iterator[tuple[FusionService, Bus, Bu
     subscribe(service, fusion)
     for bus in (fusion, publisher, listener):
         bus.start()
-    assert all(bus.wait_connected(10) for bus in (fusion, publisher, listener))
-    time.sleep(0.2)
+    assert all(bus.wait_connected(10) for bus in (fusion, publisher, listener))  # subscribed
     try:
         yield service, fusion, publisher, received
     finally:

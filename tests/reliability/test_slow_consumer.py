@@ -59,8 +59,7 @@ def test_a_slow_consumer_drops_frames_but_never_events(mqtt_dev_broker: DevBroke
     header = payloads.frame_header()
     image = payloads.jpeg(64, 48).ljust(FRAME_BYTES, b"\0")
     with consumer, producer:
-        assert consumer.wait_connected(10) and producer.wait_connected(10)
-        time.sleep(0.3)  # subscriptions acknowledged
+        assert consumer.wait_connected(10) and producer.wait_connected(10)  # subscriptions acknowledged
         rss_before = rss_bytes(os.getpid())
         sent: list[str] = []
         for i in range(FRAMES):
