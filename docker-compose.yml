@@ -203,12 +203,14 @@ services:
       dockerfile: deploy/docker/sim.Dockerfile
     command: ["python", "-m", "services.sim", "world", "--asset", "uav1"]
     healthcheck:
-      test: ["CMD", "python", "-m", "services.stack.probe", "--asset", "uav1"]
+      test: ["CMD", "python", "-m", "services.stack.probe", "sim-world", "--instance", "uav1"]
     environment:
       <<: *bus
       INUS_MQTT_USERNAME: sim
       INUS_MQTT_PASSWORD: ${INUS_BROKER_PASSWORD_SIM:?set INUS_BROKER_PASSWORD_SIM in .env}
-      INUS_SIM_WORLD_WHEP_BASE_URL: http://172.30.89.1:8889
+      INUS_SIM_WORLD_OUTPUT: stream
+      INUS_SIM_WORLD_VIDEO_UDP: 172.30.89.1:5600
+      INUS_SIM_WORLD_MAVLINK_UDP: 172.30.89.1:14550
 
   sim-mast1:
     <<: *python-service
@@ -218,12 +220,13 @@ services:
       dockerfile: deploy/docker/sim.Dockerfile
     command: ["python", "-m", "services.sim", "world", "--asset", "mast1"]
     healthcheck:
-      test: ["CMD", "python", "-m", "services.stack.probe", "--asset", "mast1"]
+      test: ["CMD", "python", "-m", "services.stack.probe", "sim-world", "--instance", "mast1"]
     environment:
       <<: *bus
       INUS_MQTT_USERNAME: sim
       INUS_MQTT_PASSWORD: ${INUS_BROKER_PASSWORD_SIM:?set INUS_BROKER_PASSWORD_SIM in .env}
-      INUS_SIM_WORLD_WHEP_BASE_URL: http://172.30.89.1:8889
+      INUS_SIM_WORLD_OUTPUT: stream
+      INUS_SIM_WORLD_VIDEO_UDP: 172.30.89.1:5602
 
   sim-harbour:
     <<: *python-service

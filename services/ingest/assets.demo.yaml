@@ -1,15 +1,29 @@
-# INUS ingest for `make demo`: the simulator's assets (services/sim) publish frames, telemetry, status and
-# acks themselves; ingest serves their live video over WHEP. Names are the simulator's presets.
+# INUS ingest for `make demo`: the simulator's assets (services/sim, output stream) are sources like real ones.
+# uav1 streams H.264 with MISB ST 0601 KLV in MPEG-TS over UDP and sends its telemetry as MAVLink over UDP (a
+# STANAG 4609 drone); mast1 streams thermal H.264 in MPEG-TS over UDP, its pose in the stream's KLV. Ingest decodes,
+# aligns and publishes their frames, telemetry and status, and relays their H.264 to the workstation as it is.
+# The simulator still answers zoom and point commands itself (commands: asset). Ports: services/stack/platform.yaml;
+# every interface, as Compose's simulated assets send from their network to host-networked ingest.
 version: 1
 assets:
   - name: uav1
     kind: uav
+    commands: asset
+    telemetry: {kind: mavlink_udp, host: 0.0.0.0, port: 14550}
     cameras:
       - name: rgb
-        source: {kind: sim}
+        source: {kind: mpegts_udp, host: 0.0.0.0, port: 5600}
+        retry_max_s: 2.0  # the simulator may start streaming after ingest listens: look again soon
   - name: mast1
     kind: fixed_camera
+    commands: asset
+    telemetry: {kind: stream_klv}
+    # a frame's KLV packet leaves with the next frame (shared/media/mpegts.py): a frame takes the pose of the one
+    # before, moved on to its time, at once; the mast stands still, so that is its pose even at a slow frame rate
+    pose_wait_s: 0.0
+    pose_max_extrapolation_s: 3.0
     cameras:
       - name: thermal
         modality: thermal
-        source: {kind: sim}
+        source: {kind: mpegts_udp, host: 0.0.0.0, port: 5602}
+        retry_max_s: 2.0

@@ -84,6 +84,21 @@ class ImagesSource(_Strict):
     start_time: AwareDatetime | None = Field(default=None, title="UTC time of the first image; None: wall clock")
 
 
+class MpegTsUdpSource(_Strict):
+    """An MPEG transport stream pushed over UDP (unicast or a multicast group): H.264 video, and MISB ST 0601
+    KLV beside it where the sender muxes it (STANAG 4609, as ISR drones and video encoders send it)."""
+
+    kind: Literal["mpegts_udp"] = Field(title="MPEG-TS over UDP")
+    host: str = Field(default="0.0.0.0", title="Address to listen on (the interface, for a multicast group)")
+    port: Port = Field(title="UDP port to listen on")
+    group: str | None = Field(
+        default=None, pattern=r"^(22[4-9]|23\d)(\.\d{1,3}){3}$", title="IPv4 multicast group to join (None: unicast)"
+    )
+    timeout_s: float = Field(
+        default=5.0, gt=0, le=120, title="No datagram, or nothing that makes a frame, this long: lost"
+    )
+
+
 class SimSource(_Strict):
     """A simulated camera: the simulator publishes frames, telemetry, status and acks itself as the asset.
 
@@ -94,7 +109,7 @@ class SimSource(_Strict):
 
 
 VideoSource = Annotated[
-    FileSource | StreamSource | DeviceSource | ImagesSource | SimSource, Field(discriminator="kind")
+    FileSource | StreamSource | DeviceSource | ImagesSource | MpegTsUdpSource | SimSource, Field(discriminator="kind")
 ]
 
 
@@ -168,6 +183,12 @@ class SrtTelemetry(_Strict):
     time_offset_s: float = _time_offset()
 
 
+class StreamKlvTelemetry(_Strict):
+    """The MISB ST 0601 KLV inside the asset's own MPEG-TS video (a camera with an ``mpegts_udp`` source)."""
+
+    kind: Literal["stream_klv"] = Field(title="KLV in the video's transport stream")
+
+
 class MqttTelemetry(_Strict):
     """The platform's JSON telemetry, published by the asset itself on its telemetry topic."""
 
@@ -210,6 +231,7 @@ TelemetrySourceConfig = Annotated[
     | UlogTelemetry
     | KlvUdpTelemetry
     | SrtTelemetry
+    | StreamKlvTelemetry
     | MqttTelemetry
     | FixedTelemetry,
     Field(discriminator="kind"),
@@ -307,6 +329,11 @@ class AssetConfig(_Strict):
     telemetry: TelemetrySourceConfig | None = Field(default=None, title="Telemetry source (None: no pose)")
     cameras: list[CameraConfig] = Field(min_length=1, max_length=32, title="Cameras")
     autopilot: Autopilot | None = Field(default=None, title="Autopilot for MAVLink commands")
+    commands: Literal["ingest", "asset"] = Field(
+        default="ingest",
+        title="Who answers zoom and point commands: ingest (digital zoom, MAVLink to the autopilot), or the asset "
+        "itself on the bus (the simulator)",
+    )
     ground: Ground = Field(default_factory=Ground, title="Ground and geoid heights")
     pose_max_gap_s: float = Field(default=2.0, gt=0, le=600, title="Interpolate between samples at most this far apart")
     pose_max_extrapolation_s: float = Field(default=0.5, ge=0, le=60, title="Extrapolate at most this far (s)")
@@ -326,6 +353,10 @@ class AssetConfig(_Strict):
             raise ValueError("a simulated asset has only sim cameras (the simulator owns the asset)")
         if all(sims) and self.telemetry is not None:
             raise ValueError("a simulated asset publishes its own telemetry; remove telemetry")
+        if isinstance(self.telemetry, StreamKlvTelemetry) and not any(
+            isinstance(c.source, MpegTsUdpSource) for c in self.cameras
+        ):
+            raise ValueError("telemetry stream_klv reads the KLV of an mpegts_udp camera; this asset has none")
         needs_autopilot = [c.name for c in self.cameras if c.gimbal is not None or c.zoom.mode == "mavlink"]
         if needs_autopilot and self.autopilot is None:
             raise ValueError(f"cameras {', '.join(needs_autopilot)} send MAVLink commands: give autopilot")
@@ -352,9 +383,20 @@ class AssetsFile(_Strict):
         if duplicates:
             raise ValueError(f"asset names must be unique; repeated: {', '.join(duplicates)}")
         ports: dict[int, str] = {}
-        for asset in self.assets:
-            if isinstance(asset.telemetry, MavlinkUdpTelemetry | KlvUdpTelemetry):
-                other = ports.setdefault(asset.telemetry.port, asset.name)
-                if other != asset.name:
-                    raise ValueError(f"assets {other} and {asset.name} both listen on UDP port {asset.telemetry.port}")
+        for asset, port in udp_ports(self.assets):
+            other = ports.setdefault(port, asset)
+            if other != asset:
+                raise ValueError(f"{other} and {asset} both listen on UDP port {port}")
         return self
+
+
+def udp_ports(assets: list[AssetConfig]) -> list[tuple[str, int]]:
+    """Every UDP port the assets listen on, with who listens (``asset`` or ``asset/camera``)."""
+    found: list[tuple[str, int]] = []
+    for asset in assets:
+        if isinstance(asset.telemetry, MavlinkUdpTelemetry | KlvUdpTelemetry):
+            found.append((asset.name, asset.telemetry.port))
+        found += [
+            (f"{asset.name}/{c.name}", c.source.port) for c in asset.cameras if isinstance(c.source, MpegTsUdpSource)
+        ]
+    return found

@@ -98,6 +98,7 @@ class LiveEncoder:
         self.threads = threads
         self.codecs_opened = 0
         self.frames_encoded = 0
+        self.frames_relayed = 0
         self.keyframes = 0
         self._codec: av.VideoCodecContext | None = None
         self._size: tuple[int, int] | None = None
@@ -118,6 +119,22 @@ class LiveEncoder:
         with self._cond:
             self._latest = (image, t_monotonic)
             self._cond.notify()
+
+    def relay(self, packet: av.Packet, t_monotonic: float) -> None:
+        """Send a source's own H.264 access unit to every viewer as it is (capture thread), re-stamped on this
+        encoder's timeline; nothing is encoded. A new viewer waits for the source's next keyframe."""
+        with self._cond:
+            watched = bool(self._viewers)
+        if not watched:
+            return  # every unit goes out (a P-frame needs the one before): the source sets the frame rate
+        if self._t0 is None:
+            self._t0 = t_monotonic
+        pts = max(round((t_monotonic - self._t0) * CLOCK_RATE), self._last_pts + 1)
+        self._last_pts = pts
+        packet.pts = packet.dts = pts
+        packet.time_base = TIME_BASE
+        self.frames_relayed += 1
+        self._fan_out([packet])
 
     # --- viewers ------------------------------------------------------------------------------
 

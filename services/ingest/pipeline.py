@@ -111,7 +111,10 @@ class CameraPipeline:
             cx, cy = principal_point(self._intrinsics(width, height), width, height)
             image = apply_digital_zoom(image, zoom, cx, cy)
         if self.live is not None:
-            self.live.push(image, time.monotonic())
+            if grab.packet is not None and zoom == 1.0:
+                self.live.relay(grab.packet, time.monotonic())  # the source's own H.264, as the browser takes it
+            else:
+                self.live.push(image, time.monotonic())
         if self.publisher is not None and self.gate.accept(grab.capture_time):
             self.publisher.queue.put(Captured(image, grab.capture_time, zoom))
         if self._on_capture is not None:

@@ -27,8 +27,10 @@ from services.ingest.assets import (
     ImagesSource,
     KlvUdpTelemetry,
     MavlinkUdpTelemetry,
+    MpegTsUdpSource,
     MqttTelemetry,
     SimSource,
+    StreamKlvTelemetry,
     StreamSource,
 )
 from services.ingest.assets_loader import LoadedAssets
@@ -40,6 +42,7 @@ from services.ingest.pipeline import CameraPipeline
 from services.ingest.sources import CaptureVideo, FileVideo, ImageFolder, PushedFrames, VideoSource
 from services.ingest.status import AssetReporter
 from services.ingest.telemetry_sources import FileTelemetry, UdpTelemetry, fixed_pose, fixed_sample
+from services.ingest.ts_source import TsUdpVideo
 from services.ingest.whep import WhepServer
 from shared.bus import Bus, BusSettings, Delivery
 from shared.contracts import topics
@@ -145,7 +148,7 @@ class IngestService:
         for camera in cfg.cameras:
             pipeline = self._build_camera(rt, camera)
             rt.pipelines.append(pipeline)
-            if not cfg.simulated:
+            if not cfg.simulated and cfg.commands == "ingest":
                 self.targets[(cfg.name, camera.name)] = CameraTarget(cfg, camera, pipeline, poses, rt.autopilot)
         reporter.pipelines = rt.pipelines
         return rt
@@ -186,7 +189,7 @@ class IngestService:
             self.bus.subscribe(topics.frames(asset, camera.name), functools.partial(self._on_sim_frame, pushed))
             source = pushed
         else:
-            source = make_source(self.loaded, camera)
+            source = self._source(rt, camera)
             assert rt.bus is not None
             calibration_id = None
             if calibration is not None and camera.calibration is not None:
@@ -215,7 +218,21 @@ class IngestService:
             nominal_size=(calibration.width, calibration.height) if calibration is not None else None,
         )
 
+    def _source(self, rt: AssetRuntime, camera: CameraConfig) -> VideoSource:
+        if isinstance(camera.source, MpegTsUdpSource):
+            on_telemetry = None
+            if isinstance(rt.cfg.telemetry, StreamKlvTelemetry):
+                on_telemetry = functools.partial(self._on_stream_telemetry, rt)
+            grey = camera.modality == "thermal"
+            return TsUdpVideo(camera.source, rt.cfg.name, grey=grey, on_telemetry=on_telemetry)
+        return make_source(self.loaded, camera)
+
     # --- bus callbacks ------------------------------------------------------------------------
+
+    def _on_stream_telemetry(self, rt: AssetRuntime, sample: Telemetry) -> None:
+        if rt.poses is not None:
+            rt.poses.add(sample)
+        self._publish_telemetry(rt, sample)
 
     def _on_telemetry(self, poses: PoseBuffer, delivery: Delivery) -> None:
         if isinstance(delivery.message, Telemetry):

@@ -17,6 +17,7 @@ from datetime import UTC, datetime, timedelta
 from pathlib import Path
 from typing import Protocol
 
+import av
 import cv2
 import numpy as np
 
@@ -42,10 +43,12 @@ class DecodeError(RuntimeError):
 
 @dataclass(frozen=True, slots=True)
 class Grab:
-    """A captured image (BGR, or grey for thermal) and when it was captured (UTC)."""
+    """A captured image (BGR, or grey for thermal), when it was captured (UTC), and the H.264 access unit it
+    was decoded from where a browser can take that as it is (live video relays it instead of encoding)."""
 
     image: np.ndarray
     capture_time: datetime
+    packet: av.Packet | None = None
 
 
 class VideoSource(Protocol):

@@ -95,7 +95,9 @@ services:
     network: {compose: host}
     ports:
       whep: {port: 8889, title: "WHEP signalling; only the back end's proxy calls it, never published"}
-      mavlink: {port: 14550, protocol: UDP, site: true, title: "telemetry from an asset file's UAVs (where one listens)"}
+      mavlink: {port: 14550, protocol: UDP, site: true, title: "telemetry from an asset file's UAVs (where one listens); the demo's uav1"}
+      demo-uav1-video: {port: 5600, protocol: UDP, site: true, title: "the demo's uav1: H.264 + KLV in MPEG-TS (assets.demo.yaml)"}
+      demo-mast1-video: {port: 5602, protocol: UDP, site: true, title: "the demo's mast1: thermal H.264 + KLV in MPEG-TS (assets.demo.yaml)"}
     settings:
       INUS_INGEST_WHEP_HOST: {compose: 172.30.89.1, k8s: 0.0.0.0, why: "the stack binds loopback (the default)"}
       INUS_INGEST_WHEP_PORT: {value: "8889", why: "the stack uses the default, the port above"}
@@ -134,6 +136,9 @@ services:
       INUS_LOCALIZATION_GROUND:
         stack: '{"kind": "grid", "path": "{run_dir}/sim/dem.npz"}'
         why: "the simulated world's terrain; a site sets its own ground model"
+      INUS_LOCALIZATION_GEOID_UNDULATION_M:
+        stack: "35.0"
+        why: "the simulated world's geoid (MAVLink and KLV altitudes are MSL); a site sets its own"
       INUS_LOCALIZATION_CAMERAS:
         stack: '{"uav1/rgb": {"calibration_file": "{run_dir}/sim/uav1-rgb.json"}, "mast1/thermal": {"calibration_file": "{run_dir}/sim/mast1-thermal.json"}}'
         why: "the simulated cameras' calibrations; Kubernetes reads a calibration folder"
@@ -160,14 +165,26 @@ services:
       INUS_EVENTS_VIDEO_BASE_URL: {compose: "", k8s: "", why: "the stack's TAK users are on this host"}
       INUS_EVENTS_MIN_INTERVAL_S: {k8s: "1", why: "a shared TAK server; one host sends at the default rate"}
 
-  sim-uav1: &sim
+  # The simulated UAV and mast are real sources: video as H.264 in MPEG-TS over UDP with ST 0601 KLV, the UAV's
+  # telemetry as MAVLink over UDP, to ingest's demo ports above (services/ingest/assets.demo.yaml); ingest
+  # publishes their frames, telemetry and status. In Compose they send to host-networked ingest on the gateway.
+  sim-uav1:
     account: sim
     module: services.sim
     in: [stack, compose]
     optional: {compose: "profile sim"}
     settings:
-      INUS_SIM_WORLD_WHEP_BASE_URL: {stack: "http://127.0.0.1:{ingest_whep_port}", compose: "http://172.30.89.1:8889"}
-  sim-mast1: *sim
+      INUS_SIM_WORLD_OUTPUT: {value: stream, stack: stream}
+      INUS_SIM_WORLD_VIDEO_UDP: {stack: "127.0.0.1:5600", compose: "172.30.89.1:5600"}
+      INUS_SIM_WORLD_MAVLINK_UDP: {stack: "127.0.0.1:14550", compose: "172.30.89.1:14550"}
+  sim-mast1:
+    account: sim
+    module: services.sim
+    in: [stack, compose]
+    optional: {compose: "profile sim"}
+    settings:
+      INUS_SIM_WORLD_OUTPUT: {value: stream, stack: stream}
+      INUS_SIM_WORLD_VIDEO_UDP: {stack: "127.0.0.1:5602", compose: "172.30.89.1:5602"}
   sim-harbour:
     account: sim
     module: services.sim

@@ -14,10 +14,13 @@ import pytest
 from aiortc import MediaStreamTrack, RTCConfiguration, RTCPeerConnection, RTCSessionDescription
 from aiortc.mediastreams import MediaStreamError
 
-from services.ingest.assets import LiveConfig
+from services.ingest.assets import LiveConfig, MpegTsUdpSource
 from services.ingest.live import LiveEncoder
+from services.ingest.sources import SourceError
+from services.ingest.ts_source import TsUdpVideo
 from services.ingest.whep import WhepServer
 from tests.unit.ingest.ingest_media import frame_image
+from tests.unit.ingest.test_ingest_ts_source import Sender, free_udp_port
 
 ORIGIN = "http://127.0.0.1:8080"
 
@@ -174,3 +177,47 @@ def test_http_errors_and_cors_preflight(served: tuple[WhepServer, LiveEncoder]) 
             assert server.sessions == {}
 
     asyncio.run(scenario())
+
+
+def test_a_browser_safe_h264_source_is_relayed_without_an_encoder() -> None:
+    port = free_udp_port()
+    video = TsUdpVideo(MpegTsUdpSource(kind="mpegts_udp", host="127.0.0.1", port=port), "uav1")
+    encoder = LiveEncoder("uav1/rgb", LiveConfig(fps=20))
+    encoder.start()
+    server = WhepServer({("uav1", "rgb"): encoder}, port=0, cors_origins=(ORIGIN,)).start()
+    stop = threading.Event()
+
+    def relay() -> None:
+        video.open()
+        try:
+            while not stop.is_set():
+                grab = video.read()
+                if grab.packet is not None:
+                    encoder.relay(grab.packet, time.monotonic())
+        except SourceError:
+            pass  # woken at the end
+        finally:
+            video.close()
+
+    async def scenario() -> None:
+        async with aiohttp.ClientSession() as http:
+            viewer = Viewer()
+            assert (await viewer.connect(http, server.url_for("uav1", "rgb"))).status == 201
+            frames = [await viewer.frame() for _ in range(5)]
+            assert frames[-1].to_ndarray(format="bgr24").shape == (240, 320, 3)
+            assert encoder.codecs_opened == 0 and encoder.frames_encoded == 0 and encoder.frames_relayed >= 5
+            assert sender_encoders(server) == (1, 0)
+            await http.delete(server.base_url + viewer.location)
+            await viewer.pc.close()
+
+    with Sender(port):
+        relaying = threading.Thread(target=relay, daemon=True)
+        relaying.start()
+        try:
+            asyncio.run(scenario())
+        finally:
+            stop.set()
+            video.wake()
+            relaying.join(5)
+            server.stop()
+            encoder.stop()

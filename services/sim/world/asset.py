@@ -1,9 +1,14 @@
-"""Live simulated camera assets on the bus: analysis frames, telemetry, retained status, command acks.
+"""Live simulated camera assets: as real sensors on the network (``output: stream``), or straight on the bus.
 
-Run one asset with ``python -m services.sim.world.asset --asset uav1`` (or ``mast1``, ``uav2``). Frames carry
-the true capture time and the *reported* pose interpolated to it (what an ingest would attach); telemetry is
-the reported stream (optionally also raw MAVLink 2 over UDP). Zoom and point commands move the simulated
-camera and are acknowledged.
+Run one asset with ``python -m services.sim.world.asset --asset uav1`` (or ``mast1``, ``uav2``).
+
+``stream`` (what the demo runs): the asset is a source ingest opens like a real one. Its camera sends H.264
+in MPEG-TS over UDP to ``video_udp`` with a MISB ST 0601 KLV packet per frame (capture time and reported
+pose), and a UAV sends its reported telemetry as MAVLink 2 to ``mavlink_udp``; ingest decodes, aligns and
+publishes frames, telemetry and the asset's status. ``bus``: the asset publishes analysis frames (JPEG, the
+true capture time and the *reported* pose interpolated to it), telemetry (optionally also MAVLink over UDP)
+and its retained status itself. Either way, zoom and point commands on the bus move the simulated camera and
+are acknowledged by it.
 """
 
 from __future__ import annotations
@@ -16,11 +21,11 @@ import socket
 import threading
 import time
 from datetime import UTC, datetime, timedelta
-from typing import Protocol
+from typing import Literal, Protocol
 
 import cv2
 import numpy as np
-from pydantic import Field
+from pydantic import Field, model_validator
 from pydantic_settings import BaseSettings, SettingsConfigDict
 
 from services.sim.world.config import WorldConfig
@@ -28,6 +33,7 @@ from services.sim.world.presets import PRESETS, SimCamera
 from services.sim.world.render import RenderOptions
 from services.sim.world.scene import World, get_world
 from services.sim.world.simcam import SimulatedCamera
+from services.sim.world.stream import CameraStream, frame_klv
 from services.sim.world.telemetry import TelemetryNoise, TelemetrySample, as_msl, to_contract
 from shared.bus import Bus, BusSettings, Delivery
 from shared.bus.presence import Presence
@@ -49,6 +55,7 @@ from shared.contracts.frames import FrameEncoding, FrameHeader, FrameRef, PoseQu
 from shared.contracts.telemetry import Telemetry
 from shared.contracts.topics import CommandKind
 from shared.geometry.ground import pixels_to_ground
+from shared.media.udp import parse_address
 from shared.protocols.mavlink_encode import MavlinkEncoder
 from shared.protocols.sample import to_unix_us
 from shared.runtime import settings_or_exit
@@ -71,11 +78,26 @@ class WorldAssetSettings(BaseSettings):
     jpeg_quality: int = Field(85, ge=30, le=100, title="JPEG quality of analysis frames")
     start_s: float = Field(0.0, ge=0.0, title="World time at start (s)")
     status_period_s: float = Field(5.0, gt=0.0, le=300.0, title="How often the retained status is refreshed (s)")
-    mavlink_udp: str | None = Field(None, pattern=r"^[^:]+:\d{1,5}$", title="host:port to also send MAVLink 2 to")
+    output: Literal["bus", "stream"] = Field(
+        "bus", title="stream: video to video_udp, telemetry to mavlink_udp (ingest publishes); bus: publish here"
+    )
+    video_udp: str | None = Field(
+        None, pattern=r"^[^:]+:\d{1,5}$", title="host:port the camera streams MPEG-TS to (a second camera: port + 1)"
+    )
+    video_bits_per_pixel: float = Field(0.4, gt=0.01, le=4.0, title="H.264 bit rate per pixel and frame")
+    mavlink_udp: str | None = Field(
+        None, pattern=r"^[^:]+:\d{1,5}$", title="host:port to send MAVLink 2 to (bus output: as well)"
+    )
     whep_base_url: str | None = Field(
         None, pattern=r"^https?://", title="Base URL of the ingest WHEP server that serves this asset's video"
     )
     telemetry: TelemetryNoise = Field(default_factory=TelemetryNoise, title="Reported-telemetry imperfections")
+
+    @model_validator(mode="after")
+    def _check(self) -> WorldAssetSettings:
+        if self.output == "stream" and self.video_udp is None:
+            raise ValueError("output stream sends the video somewhere: give video_udp (host:port)")
+        return self
 
 
 class Publisher(Protocol):
@@ -221,23 +243,46 @@ class CameraAsset:
             host, port = settings.mavlink_udp.rsplit(":", 1)
             self._udp = (socket.socket(socket.AF_INET, socket.SOCK_DGRAM), (host, int(port)))
         self._mavlink = MavlinkEncoder(system_id=1)
+        self.streams: dict[str, CameraStream] = {}
+        if settings.output == "stream":
+            assert settings.video_udp is not None
+            video_host, video_port = parse_address(settings.video_udp)
+            for i, c in enumerate(cams):
+                pixels = c.spec.width * c.spec.height * c.spec.fps
+                bitrate = max(100, round(pixels * settings.video_bits_per_pixel / 1000))
+                size = (c.spec.width, c.spec.height)
+                self.streams[c.spec.name] = CameraStream((video_host, video_port + i), size, c.spec.fps, bitrate)
         self._last_system_time = -math.inf
         self._start_wall = time.monotonic()
 
     # --- publishing ---------------------------------------------------------------------------
 
-    def publish_frame(self, camera: str, t: float) -> FrameHeader:
-        """Render, encode and publish the frame of ``camera`` at world time ``t``."""
+    def _render(self, camera: str, t: float) -> tuple[np.ndarray, tuple[Pose, PoseQuality, float] | None]:
+        """The frame of ``camera`` at world time ``t`` and the reported pose interpolated to it."""
         sim = self.sims[camera]
         with self.lock:
             frame = sim.frame(self.seq[camera], t)
             rate = sim.telemetry.noise.rate_hz
             k0 = math.floor(t * rate)
             near = [sim.telemetry.sample(k) for k in range(k0 - 3, k0 + 4)]
-        ok, jpeg = cv2.imencode(".jpg", frame.result.image, [cv2.IMWRITE_JPEG_QUALITY, self.settings.jpeg_quality])
+        return frame.result.image, interpolated_pose(near, t)
+
+    def stream_frame(self, camera: str, t: float) -> int:
+        """Render the frame of ``camera`` at world time ``t`` and send it with its KLV; returns its PTS."""
+        image, pose = self._render(camera, t)
+        capture = self.epoch + timedelta(seconds=t)
+        klv = None if pose is None else frame_klv(self.name, pose[0], capture, self.world.cfg.geoid_undulation_m)
+        pts = self.streams[camera].write(image, t, klv)
+        self.seq[camera] += 1
+        return pts
+
+    def publish_frame(self, camera: str, t: float) -> FrameHeader:
+        """Render, encode and publish the frame of ``camera`` at world time ``t``."""
+        sim = self.sims[camera]
+        image, pose = self._render(camera, t)
+        ok, jpeg = cv2.imencode(".jpg", image, [cv2.IMWRITE_JPEG_QUALITY, self.settings.jpeg_quality])
         if not ok:
             raise RuntimeError("JPEG encoding failed")
-        pose = interpolated_pose(near, t)
         spec = sim.cam.spec
         ref = FrameRef(
             asset=self.name,
@@ -257,11 +302,13 @@ class CameraAsset:
         return header
 
     def publish_telemetry(self, k: int) -> TelemetrySample:
-        """Publish reported telemetry sample ``k`` of the asset's primary camera (and MAVLink if asked)."""
+        """Send reported telemetry sample ``k`` of the asset's primary camera: on the bus (bus output), and as
+        MAVLink where asked."""
         with self.lock:
             sample = self.primary.telemetry.sample(k)
         message = to_contract(sample, self.name, self.epoch)
-        self.bus.publish(topics.telemetry(self.name), message)
+        if not self.streams:
+            self.bus.publish(topics.telemetry(self.name), message)
         self.last_telemetry = message.sample_time
         if self._udp is not None:
             self._send_mavlink(sample, message)
@@ -280,6 +327,11 @@ class CameraAsset:
         frames += self._mavlink.telemetry_frames(msl, boot, home_alt_msl_m=msl.home_alt_m)
         for f in frames:
             sock.sendto(f, addr)
+
+    def close(self) -> None:
+        """End the video streams."""
+        for stream in self.streams.values():
+            stream.close()
 
     def publish_status(self) -> None:
         """Refresh the retained online status (frames dropped, newest telemetry)."""
@@ -345,6 +397,7 @@ class CameraAsset:
     def run(self, stop: threading.Event) -> None:
         """Publish frames and telemetry in real time until ``stop``; late frame ticks are dropped and counted."""
         self._start_wall = time.monotonic()
+        self.epoch = datetime.now(UTC) - timedelta(seconds=self.settings.start_s)  # world time 0, as run starts
         fps = {name: sim.cam.spec.fps for name, sim in self.sims.items()}
         rate = self.primary.telemetry.noise.rate_hz
         next_frame = dict.fromkeys(self.sims, 0)
@@ -363,9 +416,13 @@ class CameraAsset:
                     late = int((now - t) * fps[name])
                     if late:
                         self.dropped[name] += late
-                    self.publish_frame(name, self.settings.start_s + (tick + late) / fps[name])
+                    t_frame = self.settings.start_s + (tick + late) / fps[name]
+                    if self.streams:
+                        self.stream_frame(name, t_frame)
+                    else:
+                        self.publish_frame(name, t_frame)
                     next_frame[name] = tick + late + 1
-            if now >= next_status:
+            if now >= next_status and not self.streams:
                 self.publish_status()
                 next_status = now + self.settings.status_period_s
             due = min([self.settings.start_s + next_frame[n] / fps[n] for n in self.sims] + [next_tel / rate + delay])
@@ -393,7 +450,8 @@ def main(argv: list[str] | None = None) -> None:  # pragma: no cover - needs a b
     cv2.setNumThreads(1)
     world = get_world(WorldConfig(seed=settings.seed))
     _ = world.textures
-    presence = asset_presence(cams, settings.whep_base_url)
+    # streaming, the asset is ingest's (its status with it); on the bus, the simulator is the asset
+    presence = None if settings.output == "stream" else asset_presence(cams, settings.whep_base_url)
     bus = Bus(bus_settings, service=SERVICE, instance=settings.asset, presence=presence)
     asset = CameraAsset(world, cams, bus, settings, datetime.now(UTC) - timedelta(seconds=settings.start_s))
     for cam in cams:
@@ -409,6 +467,7 @@ def main(argv: list[str] | None = None) -> None:  # pragma: no cover - needs a b
     try:
         asset.run(stop)
     finally:
+        asset.close()
         bus.stop()
 
 

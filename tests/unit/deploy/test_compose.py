@@ -206,7 +206,15 @@ def test_sim_is_a_profile_and_the_core_is_not() -> None:
             "world" if "harbour" not in name else "harbour",
         ]
         assert _dockerfile(services[name]).name == "sim.Dockerfile"
-        assert services[name]["healthcheck"]["test"][:5] == ["CMD", "python", "-m", "services.stack.probe", "--asset"]
+        # a streaming asset's status is ingest's: its container is healthy when the simulator itself is online
+        probe = ["sim-world", "--instance"] if "harbour" not in name else ["--asset"]
+        assert services[name]["healthcheck"]["test"][: 4 + len(probe)] == [
+            "CMD",
+            "python",
+            "-m",
+            "services.stack.probe",
+            *probe,
+        ]
     assert all("profiles" not in services[name] for name in PYTHON_SERVICES)
 
 

@@ -22,6 +22,8 @@ from pydantic_settings import BaseSettings
 from services.backend.config import BackendSettings
 from services.detection.config import DetectionSettings
 from services.events.config import EventsSettings
+from services.ingest.assets import udp_ports
+from services.ingest.assets_loader import load_assets
 from services.ingest.config import IngestSettings
 from services.localization.config import LocalizationSettings
 from services.sim.world.asset import WorldAssetSettings
@@ -373,8 +375,18 @@ def test_host_networked_ingest_reaches_the_broker_and_the_back_end_reaches_it() 
     assert platform.servers["broker"].ports["mqtt"].publish == {"compose": "loopback"}
     assert compose["INUS_INGEST_WHEP_HOST"] == platform.compose_gateway
     assert compose["INUS_INGEST_WHEP_PUBLIC_URL"] == f"http://{platform.compose_gateway}:8889"
+    # the simulated assets stream to host-networked ingest on the gateway, to the ports the demo's asset file opens
+    demo = load_assets(ROOT / "services/ingest/assets.demo.yaml").config
+    listened = {port for _, port in udp_ports(demo.assets)}
     for sim in ("sim-uav1", "sim-mast1"):
-        assert platform.env(sim, "compose")["INUS_SIM_WORLD_WHEP_BASE_URL"] == compose["INUS_INGEST_WHEP_PUBLIC_URL"]
+        for target in ("compose", "stack"):
+            env = platform.env(sim, target)
+            assert env["INUS_SIM_WORLD_OUTPUT"] == "stream"
+            sent = [env[k] for k in ("INUS_SIM_WORLD_VIDEO_UDP", "INUS_SIM_WORLD_MAVLINK_UDP") if k in env]
+            host = platform.compose_gateway if target == "compose" else "127.0.0.1"
+            assert all(a.startswith(f"{host}:") and int(a.rsplit(":", 1)[1]) in listened for a in sent), sent
+    ingest_ports = {p.port for p in platform.services["ingest"].ports.values() if p.protocol == "UDP"}
+    assert listened <= ingest_ports
 
 
 def test_the_stack_fills_in_one_generated_secret_per_run(tmp_path: Path) -> None:

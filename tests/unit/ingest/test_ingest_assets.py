@@ -7,8 +7,16 @@ from collections.abc import Callable
 from pathlib import Path
 
 import pytest
+from pydantic import ValidationError
 
-from services.ingest.assets import FileSource, MavlinkUdpTelemetry, SimSource
+from services.ingest.assets import (
+    AssetConfig,
+    AssetsFile,
+    FileSource,
+    MavlinkUdpTelemetry,
+    MpegTsUdpSource,
+    SimSource,
+)
 from services.ingest.assets_loader import AssetsFileError, load_assets, parse_assets
 
 EXAMPLE = Path(__file__).resolve().parents[3] / "services" / "ingest" / "assets.example.yaml"
@@ -104,10 +112,35 @@ def test_unreadable_file(tmp_path: Path) -> None:
         load_assets(tmp_path / "absent.yaml")
 
 
-def test_demo_file_names_the_simulators_assets() -> None:
+def test_demo_file_opens_the_simulators_assets_as_real_sources() -> None:
     loaded = load_assets(EXAMPLE.with_name("assets.demo.yaml"))
     assert [(a.name, [c.name for c in a.cameras]) for a in loaded.config.assets] == [
         ("uav1", ["rgb"]),
         ("mast1", ["thermal"]),
     ]
-    assert all(a.simulated for a in loaded.config.assets)
+    assert not any(a.simulated for a in loaded.config.assets)
+    assert all(isinstance(c.source, MpegTsUdpSource) for a in loaded.config.assets for c in a.cameras)
+    assert [a.telemetry.kind for a in loaded.config.assets if a.telemetry] == ["mavlink_udp", "stream_klv"]
+    assert {a.commands for a in loaded.config.assets} == {"asset"}  # the simulator answers its commands
+
+
+def test_stream_klv_telemetry_needs_a_transport_stream_camera() -> None:
+    camera = {"name": "rgb", "source": {"kind": "stream", "url": "rtsp://10.0.0.5/main"}}
+    with pytest.raises(ValidationError, match="mpegts_udp"):
+        AssetConfig.model_validate(
+            {"name": "u", "kind": "uav", "telemetry": {"kind": "stream_klv"}, "cameras": [camera]}
+        )
+
+
+def test_a_video_port_and_a_telemetry_port_may_not_meet() -> None:
+    assets = [
+        {
+            "name": "a",
+            "kind": "uav",
+            "telemetry": {"kind": "mavlink_udp", "port": 5600},
+            "cameras": [{"name": "rgb", "source": {"kind": "stream", "url": "rtsp://x/y"}}],
+        },
+        {"name": "b", "kind": "uav", "cameras": [{"name": "rgb", "source": {"kind": "mpegts_udp", "port": 5600}}]},
+    ]
+    with pytest.raises(ValidationError, match="a and b/rgb both listen on UDP port 5600"):
+        AssetsFile.model_validate({"assets": assets})
