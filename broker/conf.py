@@ -3,12 +3,16 @@
 from __future__ import annotations
 
 import argparse
+import getpass
 from collections.abc import Mapping
 from pathlib import Path
 
 BROKER_DIR = Path(__file__).resolve().parent
 PRODUCTION_CONF = BROKER_DIR / "mosquitto.conf"
 DEVELOPMENT_CONF = BROKER_DIR / "mosquitto.dev.conf"
+CONSUMERS_CONF = BROKER_DIR / "mosquitto.consumers.conf"
+PASSWD_NAME = "passwd"
+ACL_NAME = "acl"
 
 
 def listener_ports(template: str) -> list[int]:
@@ -54,6 +58,20 @@ def render(
     return "\n".join(out) + "\n"
 
 
+def with_consumers(development: str, *, ports: Mapping[int, int], host: str | None, accounts_dir: Path) -> str:
+    """The rendered development config followed by the consumers' listener, reading ``accounts_dir``'s files.
+
+    The broker keeps the user this runs as (who wrote those private files) when it is started as root.
+    """
+    files = {
+        "user": getpass.getuser(),
+        "password_file": str(accounts_dir / PASSWD_NAME),
+        "acl_file": str(accounts_dir / ACL_NAME),
+    }
+    listener = render(CONSUMERS_CONF.read_text(encoding="utf-8"), ports=ports, host=host, values=files)
+    return development + "\n" + listener
+
+
 def _port_map(text: str) -> tuple[int, int]:
     template, sep, port = text.partition("=")
     if not sep or not template.isdigit() or not port.isdigit():
@@ -68,9 +86,20 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--port", type=_port_map, action="append", required=True, help="TEMPLATE_PORT=PORT")
     parser.add_argument("--host", help="bind every listener to this address")
     parser.add_argument("--out", type=Path, required=True, help="config file to write")
+    parser.add_argument(
+        "--consumers",
+        type=Path,
+        metavar="DIR",
+        help=f"development only: add the consumers' listener, with {PASSWD_NAME} and {ACL_NAME} in DIR",
+    )
     args = parser.parse_args(argv)
+    if args.consumers is not None and args.template != "development":
+        parser.error("--consumers extends the development template only")
     template = DEVELOPMENT_CONF if args.template == "development" else PRODUCTION_CONF
-    text = render(template.read_text(encoding="utf-8"), ports=dict(args.port), host=args.host)
+    ports = dict(args.port)
+    text = render(template.read_text(encoding="utf-8"), ports=ports, host=args.host)
+    if args.consumers is not None:
+        text = with_consumers(text, ports=ports, host=args.host, accounts_dir=args.consumers)
     args.out.write_text(text, encoding="utf-8")
     return 0
 

@@ -14,6 +14,7 @@ from collections.abc import Mapping
 from pathlib import Path
 
 from broker.accounts import AccountError, AccountSettings, load_accounts
+from broker.conf import ACL_NAME, PASSWD_NAME
 from broker.files import write_private
 from broker.make_acl import acl_text
 from broker.make_cert import CERT_NAME, DEFAULT_NAMES, KEY_NAME, make_self_signed
@@ -21,8 +22,6 @@ from broker.make_passwd import ITERATIONS, password_file_text
 
 logger = logging.getLogger(__name__)
 
-PASSWD_NAME = "passwd"
-ACL_NAME = "acl"
 TLS_DIR = "tls"
 
 
@@ -34,12 +33,17 @@ def prepare(
     production: bool = True,
     cert_names: tuple[str, ...] = (),
     iterations: int = ITERATIONS,
+    tls: bool = True,
 ) -> None:
-    """Write ``passwd``, ``acl`` and, unless both exist, ``tls/server.crt`` + ``tls/server.key`` into ``out``."""
+    """Write ``passwd`` and ``acl`` into ``out``; with ``tls``, also ``tls/server.crt`` and ``.key`` unless there."""
     accounts = load_accounts(settings, env, production=production)
     write_private(out / PASSWD_NAME, password_file_text(accounts, iterations=iterations))
     write_private(out / ACL_NAME, acl_text((a.username, a.role) for a in accounts), mode=0o644)
-    tls = out / TLS_DIR
+    if tls:
+        _certificate(out / TLS_DIR, cert_names)
+
+
+def _certificate(tls: Path, cert_names: tuple[str, ...]) -> None:
     if (tls / CERT_NAME).exists() and (tls / KEY_NAME).exists():
         logger.info("keeping the TLS certificate in %s", tls)
     else:
@@ -60,6 +64,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--mode", choices=("production", "development"), default="production")
     parser.add_argument("--cert-name", action="append", default=[], help="TLS host name or IP (repeatable)")
     parser.add_argument("--chown", metavar="UID:GID", help="hand the files to the broker's user afterwards")
+    parser.add_argument("--no-tls", action="store_true", help="no certificate (a loopback-only listener needs none)")
     args = parser.parse_args(argv)
     logging.basicConfig(level=logging.INFO, format="%(levelname)s %(name)s: %(message)s")
     try:
@@ -69,6 +74,7 @@ def main(argv: list[str] | None = None) -> int:
             os.environ,
             production=args.mode == "production",
             cert_names=tuple(args.cert_name),
+            tls=not args.no_tls,
         )
     except (AccountError, ValueError) as exc:
         print(exc, file=sys.stderr)

@@ -114,6 +114,12 @@ class StackSettings(BaseSettings):
         title="Mosquitto binary the stack runs unless MQTT_URL is set (a name on PATH or in sbin, or a path)",
     )
     mqtt_port: int = Field(default=1883, ge=0, le=65535, title="Embedded broker port (0 or taken: a free one)")
+    mqtt_consumer_port: int = Field(
+        default=1884,
+        ge=0,
+        le=65535,
+        title="Embedded broker's listener for external consumers' accounts (0 or taken: a free one)",
+    )
     mongo_port: int = Field(default=27017, ge=0, le=65535, title="nx-27017 port (0 or taken: a free one)")
     run_dir: Path | None = Field(default=None, title="Where broker config and database live (default: temp)")
     color: bool | None = Field(default=None, title="Coloured log prefixes (default: when stdout is a TTY)")

@@ -17,6 +17,11 @@ CONTAINERS: tuple[Target, ...] = ("compose", "k8s")
 SECRET_REF = re.compile(r"\{secret\.([a-z0-9_-]+)\}")
 
 
+def account_variable(user: str) -> str:
+    """The variable holding broker user ``user``'s password (.env in Compose, the stack's environment)."""
+    return f"INUS_BROKER_PASSWORD_{user.upper().replace('-', '_')}"
+
+
 def secret_ref(name: str) -> str:
     """How a secret's value is written inside a setting's value."""
     return f"{{secret.{name}}}"
@@ -140,7 +145,7 @@ class Platform(_Strict):
         found = {secret.variable: name for name, secret in self.secrets.items()}
         for names in self.accounts.values():
             for user in names:
-                found[f"INUS_BROKER_PASSWORD_{user.upper().replace('-', '_')}"] = self.account_secret(user)
+                found[account_variable(user)] = self.account_secret(user)
         return found
 
     def generated_secrets(self) -> list[str]:

@@ -34,7 +34,8 @@ secrets:
     title: MongoDB root password
 
 # Broker users per role (broker/accounts.py, .env.example); each one's password is secret broker-<user>, variable
-# INUS_BROKER_PASSWORD_<USER>.
+# INUS_BROKER_PASSWORD_<USER>. The stack's broker gives the readonly users (external consumers) a listener with
+# their accounts and ACL (broker/mosquitto.consumers.conf); their password is that variable's, else generated.
 accounts:
   service: [ingest, detection, tracking, localization, usv_fusion, sim]
   backend: [backend]

@@ -9,6 +9,8 @@ import subprocess
 import sys
 from pathlib import Path
 
+from services.stack.platform import account_variable
+
 LOOPBACK = "127.0.0.1"
 _SBIN = ("/usr/sbin", "/usr/local/sbin", "/sbin")
 NX_CHATTER = " - INFO - "  # nx-27017 logs every command at INFO; the stack shows its warnings only
@@ -34,11 +36,13 @@ def port_open(host: str, port: int, timeout_s: float = 0.2) -> bool:
         return False
 
 
-def pick_port(wanted: int, host: str = LOOPBACK) -> int:
-    """``wanted`` when it is free, else (or when 0) a free one."""
-    if wanted and not port_open(host, wanted):
+def pick_port(wanted: int, host: str = LOOPBACK, exclude: int | None = None) -> int:
+    """``wanted`` when it is free, else (or when 0) a free one; never ``exclude`` (a port just picked)."""
+    if wanted and wanted != exclude and not port_open(host, wanted):
         return wanted
-    return free_port(host)
+    while (port := free_port(host)) == exclude:
+        continue
+    return port
 
 
 MOSQUITTO_MISSING = (
@@ -64,10 +68,35 @@ def find_nx() -> str:
     return found
 
 
-def mosquitto_dev_command(binary: str, port: int, run_dir: Path) -> list[str]:
-    """Write the development config for ``port`` into ``run_dir`` and return the command that runs it."""
+CONSUMERS_TEMPLATE_PORT = 1884
+"""The consumers' listener's port in broker/mosquitto.consumers.conf (rewritten to the one the stack picks)."""
+ACCOUNT_ROLES = ("asset", "service", "backend", "readonly", "bridge")
+"""The broker's account roles (broker/accounts.py reads ``INUS_BROKER_<ROLE>_USERS`` for each)."""
+
+
+def consumer_accounts(out: Path, passwords: dict[str, str]) -> None:
+    """Write the password file and ACL of read-only accounts ``passwords`` (user -> password) into ``out``."""
+    env = {key: value for key, value in os.environ.items() if not key.startswith("INUS_BROKER_")}
+    env |= {f"INUS_BROKER_{role.upper()}_USERS": "" for role in ACCOUNT_ROLES}
+    env["INUS_BROKER_READONLY_USERS"] = " ".join(passwords)
+    env |= {account_variable(user): password for user, password in passwords.items()}
+    tool = [sys.executable, "-m", "broker.prepare", "--out", str(out), "--mode", "development", "--no-tls"]
+    done = subprocess.run(tool, env=env, capture_output=True, text=True, timeout=60, check=False)
+    if done.returncode != 0:
+        raise ServerUnavailable(f"the consumers' broker accounts were refused: {done.stderr.strip()}")
+
+
+def mosquitto_dev_command(
+    binary: str, port: int, run_dir: Path, consumers: tuple[int, Path] | None = None
+) -> list[str]:
+    """Write the development config for ``port`` into ``run_dir`` and return the command that runs it.
+
+    ``consumers``: also the consumers' listener, on that port, with the account files in that folder.
+    """
     conf = run_dir / "mosquitto.dev.conf"
     render = [sys.executable, "-m", "broker.conf", "--port", f"1883={port}", "--host", LOOPBACK, "--out", str(conf)]
+    if consumers is not None:
+        render += ["--port", f"{CONSUMERS_TEMPLATE_PORT}={consumers[0]}", "--consumers", str(consumers[1])]
     subprocess.run(render, check=True, timeout=30)  # the broker's own renderer, run as a tool like mosquitto itself
     return [binary, "-c", str(conf)]
 

@@ -20,7 +20,7 @@ from services.stack import servers
 from services.stack.config import RUN_DIR, ChildConfig, StackSettings
 from services.stack.health import AvailabilityWatcher, HealthMonitor
 from services.stack.logs import PrefixedPrinter
-from services.stack.platform import SECRET_REF, load_platform
+from services.stack.platform import SECRET_REF, account_variable, load_platform
 from services.stack.supervisor import SERVER_TIER, Backoff, Child, ChildFailed, ChildSpec, Supervisor
 
 logger = logging.getLogger(__name__)
@@ -65,8 +65,14 @@ class Stack:
         self._temp: Path | None = None
         self._watcher: AvailabilityWatcher | None = None
         self.health: HealthMonitor | None = None
-        self.secrets = {name: secrets.token_urlsafe(24) for name in load_platform().generated_secrets()}
+        platform = load_platform()
+        self.secrets = {name: secrets.token_urlsafe(24) for name in platform.generated_secrets()}
         """One value per run of each secret the description has the stack generate (WHEP token)."""
+        self.consumers = {
+            user: os.environ.get(account_variable(user)) or secrets.token_urlsafe(24)
+            for user in platform.accounts.get("readonly", [])
+        }
+        """The read-only accounts' passwords on the embedded broker: the environment's, else one per run."""
 
     def _run_dir(self) -> Path:
         if self.settings.run_dir is not None:
@@ -114,10 +120,26 @@ class Stack:
         binary = servers.find_mosquitto(self.settings.mosquitto)
         if binary is None:
             raise servers.ServerUnavailable(f"{servers.MOSQUITTO_MISSING} ({self.settings.mosquitto} not found)")
-        command = functools.partial(servers.mosquitto_dev_command, binary, run_dir=run_dir)
+        accounts = run_dir / "broker-accounts"
+        if self.consumers:
+            servers.consumer_accounts(accounts, self.consumers)
+        consumer_ports: list[int] = []
+
+        def command(port: int) -> list[str]:
+            if not self.consumers:
+                return servers.mosquitto_dev_command(binary, port, run_dir)
+            wanted = self.settings.mqtt_consumer_port if not consumer_ports else 0
+            consumer_ports.append(servers.pick_port(wanted, exclude=port))
+            return servers.mosquitto_dev_command(binary, port, run_dir, (consumer_ports[-1], accounts))
+
         port = self._server(
             "broker", self.settings.mqtt_port, command, lambda p: servers.port_open(servers.LOOPBACK, p)
         )
+        for user, password in self.consumers.items():
+            given = os.environ.get(account_variable(user))
+            shown = f"(password in {account_variable(user)})" if given else password
+            url = f"mqtt://{servers.LOOPBACK}:{consumer_ports[-1]}"
+            logger.info("MQTT consumer: %s  login: %s / %s", url, user, shown)
         return f"mqtt://{servers.LOOPBACK}:{port}"
 
     def _database(self, run_dir: Path) -> str:

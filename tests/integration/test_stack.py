@@ -20,7 +20,7 @@ from services.stack import probe
 from shared.contracts import topics
 from shared.contracts.assets import Availability, ServiceAvailability
 from tests.fixtures.mosquitto import DevBroker, SecuredBroker
-from tests.fixtures.mqtt import Probe, accepted
+from tests.fixtures.mqtt import NOT_AUTHORIZED, Probe, accepted
 
 pytestmark = [pytest.mark.slow, pytest.mark.broker]
 
@@ -300,3 +300,31 @@ def test_a_failing_oneshot_child_stops_the_stack(tmp_path: Path, run_stack: list
     stack.drain()
     assert any("prep failed with exit code 3" in line for line in stack.lines)
     assert not any("[never] started" in line for line in stack.lines)
+
+
+def test_the_embedded_broker_gives_read_only_accounts_a_listener_of_their_own(
+    tmp_path: Path, run_stack: list[StackRun]
+) -> None:
+    children: list[dict[str, object]] = [{"name": "sleeper", "command": [sys.executable, "-c", SLEEPER]}]
+    password = "consumer-password-from-the-environment"
+    env = _env(INUS_BROKER_PASSWORD_CONSUMER=password)
+    stack = StackRun(_config(tmp_path, children, mqtt_consumer_port=0), env)
+    run_stack.append(stack)
+    line = stack.expect(r"^\[stack\] MQTT consumer: mqtt://127\.0\.0\.1:(\d+)  login: consumer / (.+)$")
+    assert line.group(2) == "(password in INUS_BROKER_PASSWORD_CONSUMER)"  # never printed when it was given
+    consumers = int(line.group(1))
+    bus = int(stack.expect(r"^\[stack\] stack up: MQTT_URL=mqtt://127\.0\.0\.1:(\d+) ").group(1))
+    probes = [Probe("anonymous"), Probe("consumer"), Probe("service")]
+    try:
+        anonymous, consumer, service = probes
+        assert anonymous.connect("127.0.0.1", consumers).value == NOT_AUTHORIZED
+        assert consumer.connect("127.0.0.1", consumers, "consumer", password).value == 0
+        assert service.connect("127.0.0.1", bus).value == 0  # the services' listener stays anonymous
+        assert consumer.subscribe(topics.Filters.TELEMETRY) == 1
+        assert accepted(service.publish(topics.telemetry("uav1")))
+        assert consumer.next_message().topic == topics.telemetry("uav1")
+        assert consumer.publish(topics.telemetry("uav1")) == NOT_AUTHORIZED
+    finally:
+        for p in probes:
+            p.close()
+    assert stack.stop(signal.SIGTERM, 15) == 0

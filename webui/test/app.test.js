@@ -40,7 +40,7 @@ function fakeApi({ mayCommand = true, fail = null } = {}) {
   };
 }
 
-test("commands report their own outcomes and ignore other workstations' acks", async () => {
+test("commands report their own outcomes, named as sent, and ignore other workstations' acks", async () => {
   const lines = [];
   const messages = [];
   const api = fakeApi();
@@ -52,8 +52,20 @@ test("commands report their own outcomes and ignore other workstations' acks", a
   commands.acknowledged({ command_id: "someone-else", status: "failed", event: "x" });
   assert.equal(lines.length, 1);
   commands.acknowledged({ command_id: "c-1", status: "failed", event: "zoom", reason: "no gimbal" });
-  assert.deepEqual(lines.at(-1), ["alert", "Command zoom: failed", "no gimbal"]);
-  assert.deepEqual(messages, ["Command failed: no gimbal"]);
+  assert.deepEqual(lines.at(-1), ["alert", "Zoom: failed", "no gimbal"]);
+  assert.deepEqual(messages, ["Zoom failed: no gimbal"]);
+});
+
+test("an acknowledgement that comes before the POST returned is reported once the POST returns", async () => {
+  const lines = [];
+  const api = fakeApi();
+  const commands = new Commands(api, { onStatus: (...l) => lines.push(l), onMessage: () => {} });
+  commands.acknowledged({ command_id: "c-1", status: "pending", event: "issued" });
+  commands.acknowledged({ command_id: "c-1", status: "done", event: "ack" });
+  commands.acknowledged({ command_id: "someone-else", status: "done", event: "ack" });
+  assert.equal(lines.length, 0);
+  await commands.send("point", { location: {} }, "Point");
+  assert.deepEqual(lines, [["info", "Point: pending", "c-1"], ["ok", "Point: done", "c-1"]]);
 });
 
 test("a viewer's command is refused before it is sent; a refused POST is reported", async () => {
@@ -166,4 +178,20 @@ test("camera control: until the officer chooses, the first camera with video is 
   control.watch("");
   state.applyAsset(status("uav1", [{ camera: "eo", modality: "rgb", whep_url: "http://ingest:8889/whep/uav1/eo" }]), true);
   assert.equal(player.selected, null); // "no camera", chosen by the officer, stays
+});
+
+test("camera control: a camera ahead in the menu that gets its video later is shown, until the officer chooses", () => {
+  const state = new State();
+  const { control, player } = camera(state);
+  const status = (name, cameras) => ({ asset: name, kind: "uav", state: "online", cameras, status_time: "2026-01-01T00:00:00Z" });
+  const live = (name, cam) => ({ camera: cam, modality: "rgb", whep_url: `http://ingest:8889/whep/${name}/${cam}` });
+  state.on("asset", (a) => control.assetChanged(a));
+  state.applyAsset(status("uav1", [{ camera: "eo", modality: "rgb" }]), true);
+  state.applyAsset(status("mast1", [live("mast1", "ir")]), true);
+  assert.equal(player.selected, "mast1/ir");
+  state.applyAsset(status("uav1", [live("uav1", "eo")]), true);
+  assert.equal(player.selected, "uav1/eo"); // the menu's first camera now has video
+  control.watch("mast1/ir");
+  state.applyAsset(status("uav1", [live("uav1", "eo")]), true);
+  assert.equal(player.selected, "mast1/ir"); // the officer's choice stays
 });

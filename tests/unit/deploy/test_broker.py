@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import base64
+import getpass
 import shutil
 import subprocess
 from pathlib import Path
@@ -20,6 +21,7 @@ from broker.accounts import (
     weakness,
 )
 from broker.conf import DEVELOPMENT_CONF, PRODUCTION_CONF, listener_ports, render
+from broker.conf import main as render_main
 from broker.make_acl import RULES, Access, Rule, acl_text, level_filter, settings_users
 from broker.make_passwd import hash_password, password_file_text, verify_password
 from broker.prepare import prepare
@@ -165,6 +167,18 @@ def test_prepare_writes_private_files_and_keeps_an_existing_certificate(tmp_path
     cert = (tmp_path / "tls" / "server.crt").read_bytes()
     prepare(tmp_path, _settings(backend_users="backend"), env)
     assert (tmp_path / "tls" / "server.crt").read_bytes() == cert
+
+
+def test_prepare_without_tls_writes_the_accounts_only(tmp_path: Path) -> None:
+    prepare(
+        tmp_path,
+        _settings(readonly_users="consumer"),
+        {password_variable("consumer"): "dev"},
+        production=False,
+        tls=False,
+    )
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["acl", "passwd"]
+    assert "user consumer\ntopic read inus/v1/#" in (tmp_path / "acl").read_text()
 
 
 # --- ACL ----------------------------------------------------------------------------------------------
@@ -370,3 +384,30 @@ def test_render_maps_ports_and_paths_and_refuses_unknown_keys() -> None:
         render(DEVELOPMENT_CONF.read_text(), ports={})
     with pytest.raises(ValueError, match="never sets"):
         render(DEVELOPMENT_CONF.read_text(), ports={1883: 1}, values={"acl_file": "/x"})
+
+
+def _blocks(text: str) -> dict[int, dict[str, str]]:
+    """Each listener's settings, by port."""
+    return {
+        int(block.split()[0]): dict(line.split(None, 1) for line in block.splitlines()[1:] if line[:1].isalpha())
+        for block in text.split("\nlistener ")[1:]
+    }
+
+
+def test_the_development_config_keeps_anonymous_services_and_adds_a_consumers_listener(tmp_path: Path) -> None:
+    plain = tmp_path / "plain.conf"
+    assert render_main(["--port", "1883=11", "--host", "127.0.0.1", "--out", str(plain)]) == 0
+    assert _blocks(plain.read_text()) == {11: {"protocol": "mqtt", "allow_anonymous": "true"}}
+    conf = tmp_path / "dev.conf"
+    argv = ["--port", "1883=11", "--port", "1884=12", "--host", "127.0.0.1", "--out", str(conf)]
+    assert render_main([*argv, "--consumers", str(tmp_path / "accounts")]) == 0
+    text = conf.read_text()
+    assert "\nper_listener_settings true\n" in text and f"\nuser {getpass.getuser()}\n" in text
+    assert listener_ports(text) == [11, 12]
+    consumers = _blocks(text)[12]
+    assert consumers["allow_anonymous"] == "false"
+    assert consumers["password_file"] == str(tmp_path / "accounts" / "passwd")
+    assert consumers["acl_file"] == str(tmp_path / "accounts" / "acl")
+    assert "listener 11 127.0.0.1" in text and "listener 12 127.0.0.1" in text
+    with pytest.raises(SystemExit):
+        render_main(["--template", "production", *argv, "--consumers", str(tmp_path)])

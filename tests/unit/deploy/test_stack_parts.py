@@ -21,6 +21,7 @@ from services.stack.config import (
 )
 from services.stack.health import AvailabilityWatcher, HealthMonitor
 from services.stack.logs import PrefixedPrinter
+from services.stack.servers import free_port, pick_port
 from services.stack.stack import _redact, missing_main
 from services.stack.supervisor import Backoff, ChildSpec, Supervisor, command_line, describe_exit
 from shared.contracts import topics
@@ -77,6 +78,16 @@ def test_config_refuses_duplicates_unknown_keys_and_ambiguous_children() -> None
         StackSettings(childs=[])  # type: ignore[call-arg]
     with pytest.raises(ValidationError, match="not both"):
         ChildConfig(name="a", module="m", command=["x"])
+
+
+def test_the_consumers_listener_port_is_its_own(monkeypatch: pytest.MonkeyPatch) -> None:
+    assert StackSettings(children=[]).mqtt_consumer_port == 1884
+    monkeypatch.setenv("INUS_STACK_MQTT_CONSUMER_PORT", "0")
+    assert StackSettings(children=[]).mqtt_consumer_port == 0
+    taken = free_port()
+    assert pick_port(taken) == taken
+    assert pick_port(taken, exclude=taken) != taken
+    assert pick_port(0, exclude=taken) != taken
 
 
 def test_backoff_grows_and_is_bounded() -> None:

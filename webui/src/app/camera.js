@@ -56,13 +56,16 @@ export class CameraControl {
 
   /**
    * An asset's status or telemetry changed: the camera list, and the shown camera's stream. Until the officer
-   * chooses, the first camera with live video is shown (a fresh workstation shows video without a click).
+   * chooses, the first camera of the menu with live video is shown (a fresh workstation shows video without a
+   * click), also when a camera ahead of the one shown gets its video later.
    */
   assetChanged(a) {
-    if (!this.current && !this.chosen) {
+    if (!this.chosen) {
       const first = this.state.cameras().find((c) => c.info.whep_url);
-      if (first) {
-        this.watch(`${first.asset}/${first.camera}`, false);
+      const key = first ? `${first.asset}/${first.camera}` : null;
+      const cur = this.current;
+      if (key && (!cur || `${cur.asset}/${cur.camera}` !== key)) {
+        this.watch(key, false);
         return;
       }
     }

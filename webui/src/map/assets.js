@@ -69,6 +69,7 @@ export class AssetLayer {
     let e = this.byAsset.get(a.name);
     if (!e) {
       const node = iconNode(a.status ? a.status.kind : "uav");
+      node.dataset.asset = a.name;
       const icon = L.divIcon({ html: node, className: "asset-icon", iconSize: [28, 28], iconAnchor: [14, 14] });
       const marker = L.marker([0, 0], { icon, keyboard: false, riseOnHover: true });
       const tip = document.createElement("div");
