@@ -188,16 +188,21 @@ def test_an_event_clicked_centres_the_map_on_it_and_shows_its_snapshot(stack: St
     ident = wait_until(with_snapshot, timeout=120, step=1.0)
     assert ident, "no event in the list shows a snapshot"
     row = page.locator(f"#event-list li[data-id='{ident}']")
-    row.click()
+    shown = row.locator(".coords")  # the row's position (the object's newest, as the workstation has it)
+    before = (float(shown.get_attribute("data-lat")), float(shown.get_attribute("data-lon")))
+    row.locator(".ev-title").click()  # not on the position, which a click copies
+    after = (float(shown.get_attribute("data-lat")), float(shown.get_attribute("data-lon")))
     assert "selected" in (row.get_attribute("class") or "")
     assert page.locator(".focus-ring").count() == 1  # ringed for a few seconds
     assert page.locator(".inspect-popup").is_visible()
     centre = position_at(page, *map_centre(page))
-    # at the object: beside one of its fixes (the workstation focuses the newest it had, or its smoothed event)
+    gap_m = min(GEOD.inv(lon, lat, centre[1], centre[0])[2] for lat, lon in (before, after))
+    assert gap_m < 3, (centre, before, after)
+    # and that position is the back end's object: beside one of its fixes (within its error and its motion)
     fixes = stack.api(f"/api/v1/events?object_id={ident}&limit=100")["items"]
     assert fixes, ident
-    gaps = [GEOD.inv(f["position"]["lon"], f["position"]["lat"], centre[1], centre[0])[2] for f in fixes]
-    assert min(gaps) < 10, (centre, min(gaps))
+    gaps = [GEOD.inv(f["position"]["lon"], f["position"]["lat"], after[1], after[0])[2] for f in fixes]
+    assert min(gaps) < 30, (after, min(gaps))
     # the thumbnail is this event's snapshot, as the back end serves it
     status, jpeg = stack.api(f"/api/v1/events/{ident}/snapshot", raw=True)
     assert status == 200 and jpeg[:2] == b"\xff\xd8", status
