@@ -15,6 +15,7 @@ import bisect
 import logging
 import math
 import threading
+from collections.abc import Callable
 from dataclasses import dataclass
 from datetime import datetime
 
@@ -159,8 +160,11 @@ class PoseBuffer:
         max_extrapolation_s: float = 0.5,
         max_age_s: float = 10.0,
         fixed: Pose | None = None,
+        prepare: Callable[[Telemetry], Telemetry] | None = None,
     ) -> None:
         self.max_samples = max_samples
+        self.prepare = prepare
+        """Applied to each sample added (the asset's height normalisation), or None."""
         self.max_gap_s = max_gap_s
         self.max_extrapolation_s = max_extrapolation_s
         self.max_age_s = max_age_s
@@ -172,6 +176,8 @@ class PoseBuffer:
 
     def add(self, sample: Telemetry) -> None:
         """Insert a sample (out-of-order samples go to their place; same time replaces)."""
+        if self.prepare is not None:
+            sample = self.prepare(sample)
         t = sample.sample_time.timestamp()
         with self._lock:
             i = bisect.bisect_left(self._times, t)

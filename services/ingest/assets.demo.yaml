@@ -9,6 +9,9 @@ assets:
   - name: uav1
     kind: uav
     commands: asset
+    # heights: the simulated world's ground at the take-off point and its geoid (services/sim/world/config.py);
+    # ingest publishes ellipsoidal heights from them, so the map's footprints and localization agree
+    ground: {height_m: 270.0, geoid_undulation_m: 35.0}
     telemetry: {kind: mavlink_udp, host: 0.0.0.0, port: 14550}
     cameras:
       - name: rgb
@@ -17,6 +20,7 @@ assets:
   - name: mast1
     kind: fixed_camera
     commands: asset
+    ground: {height_m: 267.8, geoid_undulation_m: 35.0}  # the ground at the mast's foot
     telemetry: {kind: stream_klv}
     # a frame's KLV packet leaves with the next frame (shared/media/mpegts.py): a frame takes the pose of the one
     # before, moved on to its time, at once; the mast stands still, so that is its pose even at a slow frame rate

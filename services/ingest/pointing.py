@@ -10,6 +10,7 @@ import numpy as np
 
 from services.ingest.assets import Ground
 from shared.contracts.common import AltitudeReference, AngleFrame, GeoPosition, Pose
+from shared.contracts.telemetry import Telemetry
 from shared.geometry.camera import Intrinsics
 from shared.geometry.geodesy import LocalOrigin, geodetic_to_ned
 from shared.geometry.rotation import Attitude, camera_to_ned
@@ -38,6 +39,25 @@ def ellipsoid_height(position: GeoPosition, ground: Ground, home_alt_m: float | 
         return position.alt_m + ground.geoid_undulation_m
     home = home_alt_m if home_alt_m is not None else ground.height_m
     return position.alt_m + home
+
+
+def in_ellipsoid_heights(sample: Telemetry, ground: Ground) -> Telemetry:
+    """The sample with heights above the ellipsoid, by the asset's ground: a sea-level or home-relative position
+    (and frame centre) raised by the asset's geoid undulation or home, and the asset's ground height as home
+    where the sample reports none. Localization and the workstation then read one reference, with no geoid
+    model of their own. Idempotent."""
+    updates: dict[str, object] = {}
+    position = sample.position
+    if position.alt_ref is not AltitudeReference.ELLIPSOID:
+        height = ellipsoid_height(position, ground, sample.home_alt_m)
+        updates["position"] = position.model_copy(update={"alt_m": height, "alt_ref": AltitudeReference.ELLIPSOID})
+    centre = sample.frame_center
+    if centre is not None and centre.alt_ref is not AltitudeReference.ELLIPSOID:
+        height = ellipsoid_height(centre, ground, sample.home_alt_m)
+        updates["frame_center"] = centre.model_copy(update={"alt_m": height, "alt_ref": AltitudeReference.ELLIPSOID})
+    if sample.home_alt_m is None:
+        updates["home_alt_m"] = ground.height_m
+    return sample.model_copy(update=updates) if updates else sample
 
 
 def aim_at(pose: Pose, ground: Ground, lat: float, lon: float, h_ellipsoid: float | None) -> Aim:

@@ -12,6 +12,7 @@ import functools
 import logging
 import threading
 import time
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from datetime import UTC, datetime
 
@@ -39,6 +40,7 @@ from services.ingest.config import IngestSettings
 from services.ingest.live import LiveEncoder
 from services.ingest.mavlink_out import AutopilotLink
 from services.ingest.pipeline import CameraPipeline
+from services.ingest.pointing import in_ellipsoid_heights
 from services.ingest.sources import CaptureVideo, FileVideo, ImageFolder, PushedFrames, VideoSource
 from services.ingest.status import AssetReporter
 from services.ingest.telemetry_sources import FileTelemetry, UdpTelemetry, fixed_pose, fixed_sample
@@ -125,6 +127,7 @@ class IngestService:
             max_extrapolation_s=cfg.pose_max_extrapolation_s,
             max_age_s=cfg.pose_max_age_s,
             fixed=fixed,
+            prepare=_heights(cfg),
         )
 
     def _build_asset(self, cfg: AssetConfig) -> AssetRuntime:
@@ -248,7 +251,8 @@ class IngestService:
 
     def _publish_telemetry(self, rt: AssetRuntime, sample: Telemetry) -> None:
         if rt.bus is not None and rt.bus.connected:
-            rt.bus.publish(topics.telemetry(rt.cfg.name), sample)
+            prepare = _heights(rt.cfg)
+            rt.bus.publish(topics.telemetry(rt.cfg.name), sample if prepare is None else prepare(sample))
 
     def _publish_status(self, rt: AssetRuntime) -> None:
         bus = rt.bus
@@ -365,3 +369,9 @@ class IngestService:
                     rt.fixed_next = now + telemetry.publish_every_s
                     assert rt.poses.fixed is not None
                     self._publish_telemetry(rt, fixed_sample(rt.cfg.name, rt.poses.fixed, datetime.now(UTC)))
+
+
+def _heights(cfg: AssetConfig) -> Callable[[Telemetry], Telemetry] | None:
+    """Where the asset file gives the asset's ground, its samples in ellipsoidal heights (see
+    :func:`services.ingest.pointing.in_ellipsoid_heights`); without one, heights stay as the source reports them."""
+    return functools.partial(in_ellipsoid_heights, ground=cfg.ground) if "ground" in cfg.model_fields_set else None

@@ -137,9 +137,6 @@ services:
       INUS_LOCALIZATION_GROUND:
         stack: '{"kind": "grid", "path": "{run_dir}/sim/dem.npz"}'
         why: "the simulated world's terrain; a site sets its own ground model"
-      INUS_LOCALIZATION_GEOID_UNDULATION_M:
-        stack: "35.0"
-        why: "the simulated world's geoid (MAVLink and KLV altitudes are MSL); a site sets its own"
       INUS_LOCALIZATION_CAMERAS:
         stack: '{"uav1/rgb": {"calibration_file": "{run_dir}/sim/uav1-rgb.json"}, "mast1/thermal": {"calibration_file": "{run_dir}/sim/mast1-thermal.json"}}'
         why: "the simulated cameras' calibrations; Kubernetes reads a calibration folder"

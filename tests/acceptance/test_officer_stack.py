@@ -297,8 +297,7 @@ def test_a_map_click_in_point_mode_turns_the_mast_camera_there(stack: Stack, pag
 def test_a_zoom_picked_narrows_the_field_of_view_and_the_footprint(stack: Stack, page: Any, shots: Path) -> None:
     show_mast(page)
     t0 = telemetry(stack)
-    assert t0["camera"]["zoom"] == 1.0, t0["camera"]
-    hfov0 = t0["camera"]["hfov_deg"]
+    hfov0 = t0["camera"]["hfov_deg"]  # the widest view (ST 0601 reports the field of view, not a zoom factor)
     spread0 = spread_deg(page)
     assert abs(spread0 - hfov0) < 0.35 * hfov0, (spread0, hfov0)  # the footprint spans the camera's view
     page.select_option("#zoom-select", "2")
@@ -306,7 +305,6 @@ def test_a_zoom_picked_narrows_the_field_of_view_and_the_footprint(stack: Stack,
     narrower = 2 * math.degrees(math.atan(math.tan(math.radians(hfov0 / 2)) / 2))
     reported = wait_until(lambda: abs(telemetry(stack)["camera"]["hfov_deg"] - narrower) < 0.2, timeout=15, step=0.5)
     assert reported, (hfov0, narrower, telemetry(stack)["camera"])
-    assert telemetry(stack)["camera"]["zoom"] == 2.0
     shrunk = wait_until(lambda: abs(spread_deg(page) - narrower) < 0.35 * narrower, timeout=10, step=0.3)
     assert shrunk, (spread0, spread_deg(page), hfov0, narrower)
     for _ in range(4):  # and it stays so

@@ -58,6 +58,7 @@ async function main() {
       events.select(id, false);
       workspace.inspector.object(id);
     },
+    reveal: (id) => objects.reveal(id),
   });
   /** Centre on an asset and show its popup (position, range rings). */
   const showAsset = (name) => {
@@ -68,7 +69,7 @@ async function main() {
     api, state, settings, onMessage: (text) => toast.show(text), onAsset: showAsset,
   });
   const footprints = new AssetLayer(view, state, settings, showAsset);
-  new ObjectLayer(view, state, (id) => focus.object(id));
+  const objects = new ObjectLayer(view, state, (id) => focus.object(id));
   const obstacles = new ObstacleLayer(view, state);
   const zones = new ZoneLayer(view, api, state, (text) => toast.show(text));
   const events = new EventList($("events"), state, new Snapshots(api), (id) => focus.object(id));

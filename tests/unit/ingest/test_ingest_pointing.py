@@ -3,12 +3,15 @@
 from __future__ import annotations
 
 import math
+from datetime import UTC, datetime
 
 import pytest
 
+from services.ingest.alignment import PoseBuffer
 from services.ingest.assets import Ground
-from services.ingest.pointing import PointingError, aim_at, aim_through_pixel, ellipsoid_height
+from services.ingest.pointing import PointingError, aim_at, aim_through_pixel, ellipsoid_height, in_ellipsoid_heights
 from shared.contracts.common import AltitudeReference, AngleFrame, Attitude, GeoPosition, GimbalAttitude, Pose
+from shared.contracts.telemetry import Telemetry, TelemetrySource
 from shared.geometry.camera import Intrinsics
 
 GROUND = Ground(height_m=200.0, geoid_undulation_m=35.0)
@@ -50,3 +53,35 @@ def test_pixel_centre_is_the_optical_axis_and_right_is_clockwise() -> None:
     assert body.yaw_deg == pytest.approx(90.0, abs=1e-6)
     with pytest.raises(PointingError, match="outside"):
         aim_through_pixel(pose(gimbal=g), intr, 5000, 10)
+
+
+def _msl_sample(home_alt_m: float | None = None) -> Telemetry:
+    return Telemetry(
+        asset="mast1",
+        sample_time=datetime(2026, 12, 20, tzinfo=UTC),
+        source=TelemetrySource.KLV,
+        position=GeoPosition(lat=38.1, lon=23.78, alt_m=244.8, alt_ref=AltitudeReference.MSL),
+        platform=Attitude(yaw_deg=55.0, pitch_deg=0.0, roll_deg=0.0),
+        frame_center=GeoPosition(lat=38.101, lon=23.781, alt_m=232.8, alt_ref=AltitudeReference.MSL),
+        home_alt_m=home_alt_m,
+    )
+
+
+def test_a_sea_level_sample_is_published_in_ellipsoidal_heights_with_the_assets_ground_as_home() -> None:
+    ground = Ground(height_m=267.8, geoid_undulation_m=35.0)
+    out = in_ellipsoid_heights(_msl_sample(), ground)
+    assert out.position.alt_ref is AltitudeReference.ELLIPSOID and out.position.alt_m == pytest.approx(279.8)
+    assert out.frame_center is not None and out.frame_center.alt_m == pytest.approx(267.8)
+    assert out.home_alt_m == 267.8  # 12 m above its ground, as the workstation draws the footprint from
+    assert in_ellipsoid_heights(out, ground) == out  # idempotent: a second pass changes nothing
+    assert in_ellipsoid_heights(_msl_sample(home_alt_m=270.0), ground).home_alt_m == 270.0  # a reported home stays
+
+
+def test_a_pose_buffer_prepares_each_sample_it_takes() -> None:
+    ground = Ground(height_m=267.8, geoid_undulation_m=35.0)
+    poses = PoseBuffer(prepare=lambda s: in_ellipsoid_heights(s, ground))
+    sample = _msl_sample()
+    poses.add(sample)
+    aligned = poses.at(sample.sample_time)
+    assert aligned.pose is not None and aligned.pose.position.alt_ref is AltitudeReference.ELLIPSOID
+    assert aligned.pose.position.alt_m == pytest.approx(279.8)

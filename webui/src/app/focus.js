@@ -1,11 +1,15 @@
 // Centring the map on what the officer picked: an asset, an object (also selected in the event list), an alert.
 
 export class MapFocus {
-  /** `view`: the MapView; `state`: the store; `onObject(id)`: an object was focused (select it in lists). */
-  constructor(view, state, { onObject }) {
+  /**
+   * `view`: the MapView; `state`: the store; `onObject(id)`: an object was focused (select it in lists);
+   * `reveal(id)`: show that object's own marker where a cluster holds it.
+   */
+  constructor(view, state, { onObject, reveal }) {
     this.view = view;
     this.state = state;
     this.onObject = onObject;
+    this.reveal = reveal;
   }
 
   asset(name) {
@@ -17,6 +21,7 @@ export class MapFocus {
     const o = this.state.getObject(id);
     if (!o) return;
     this.view.focus(o.fix.position.lat, o.fix.position.lon);
+    this.reveal(id);
     this.onObject(id);
   }
 

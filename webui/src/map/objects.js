@@ -51,6 +51,13 @@ export class ObjectLayer {
     state.on("object-removed", (o) => this.remove(o.id));
   }
 
+  /** Make object `id`'s own marker visible (zoom in or spread its cluster when it is inside one), centred. */
+  reveal(id) {
+    const e = this.byId.get(id);
+    if (!e || !this.view.map.hasLayer(this.cluster)) return;
+    this.cluster.zoomToShowLayer(e.marker, () => this.view.map.panTo(e.marker.getLatLng(), { animate: false }));
+  }
+
   update(o) {
     const f = o.fix;
     const at = [f.position.lat, f.position.lon];
