@@ -59,8 +59,9 @@ def assert_plays(page: Any, what: str) -> None:
     before = video_state(page)
     advanced = wait_until(lambda: video_state(page)["time"] >= before["time"] + 0.5, timeout=5, step=0.1)
     assert advanced, (before, video_state(page))
-    # new frames keep coming (the player may pause it a moment to hold the video for late boxes)
-    decoding = wait_until(lambda: video_state(page)["frames"] >= before["frames"] + 3, timeout=5, step=0.1)
+    # new frames keep coming (the player may pause it a moment to hold the video for late boxes); H.264 from the
+    # simulator is relayed as it is, at the rate it renders, which a saturated machine slows to a few a second
+    decoding = wait_until(lambda: video_state(page)["frames"] >= before["frames"] + 3, timeout=15, step=0.1)
     assert decoding, (before, video_state(page))
     frame = page.evaluate(GRAB)
     assert frame is not None and frame["mean"] > 12 and frame["std"] > 3, (what, frame)
