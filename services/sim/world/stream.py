@@ -23,7 +23,7 @@ from shared.protocols.st0601 import encode_local_set
 
 logger = logging.getLogger(__name__)
 
-KEYFRAME_INTERVAL_S = 1.0
+KEYFRAME_INTERVAL_S = 0.5
 """A viewer or receiver that joins waits at most this long for a picture."""
 VBV_BUFFER_S = 0.25
 """Rate-control buffer: keeps a keyframe of the noisy simulated image to a quarter second of the bit rate."""
