@@ -22,6 +22,9 @@ from services.stack.servers import free_port
 ROOT = Path(__file__).resolve().parents[2]
 UNSET = ("INUS_BACKEND_ADMIN_PASSWORD", "INUS_BACKEND_ADMIN_PASSWORD_FILE", "MQTT_URL", "MONGO_URI", "INUS_MODE")
 """Settings of the calling environment that would make the stack differ from the demo's."""
+LOGIN_LINE_TIMEOUT_S = 60.0
+"""From a healthy back end to its workstation line in the stack's output (the line follows at once; a saturated
+machine may hold up the stack's relay of it)."""
 WORKSTATION_LINE = re.compile(r"INUS workstation: (\S+)  login: (\S+) / (\S+)$")
 
 
@@ -88,7 +91,7 @@ def demo_stack(run_dir: Path, timeout_s: float = 300.0) -> Iterator[RunningStack
     try:
         if not wait_until(lambda: _healthy(stack), timeout=timeout_s, step=0.5):
             raise RuntimeError(f"the back end was not healthy after {timeout_s:g} s:\n" + stack.tail())
-        printed = wait_until(lambda: _login_line(stack), timeout=10, step=0.2)
+        printed = wait_until(lambda: _login_line(stack), timeout=LOGIN_LINE_TIMEOUT_S, step=0.2)
         if printed is None:
             raise RuntimeError("the back end printed no workstation line:\n" + stack.tail())
         if printed[1] != stack.url:

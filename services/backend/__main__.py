@@ -42,7 +42,9 @@ def serve(settings: BackendSettings, bus_settings: BusSettings, stop: threading.
         except OSError as exc:
             print(f"backend: cannot listen on {settings.host}:{settings.port}: {exc.strerror or exc}", file=sys.stderr)
             return 1
-        print(workstation_line(server.public_url, settings, backend.generated_password), flush=True)
+        # one write (a pipe takes it whole): the server thread's first log line must not land inside it
+        sys.stdout.write(workstation_line(server.public_url, settings, backend.generated_password) + "\n")
+        sys.stdout.flush()
         stop.wait()
     finally:
         if server is not None:

@@ -67,8 +67,8 @@ class HttpServer:
     def stop(self) -> None:
         """Stop serving."""
         if self.kind == "waitress":
+            self._server.task_dispatcher.shutdown(timeout=2)  # requests in hand finish before the sockets close
             self._server.close()
-            self._server.task_dispatcher.shutdown(timeout=2)
         else:
             self._server.shutdown()
             self._server.server_close()

@@ -90,4 +90,3 @@ def _snapshot(event_id: str) -> Response:
     response = Response(bytes(doc["jpeg"]), mimetype="image/jpeg")
     response.headers["Cache-Control"] = "private, max-age=5"
     return response
-
