@@ -251,7 +251,7 @@ class IngestService:
 
     def _publish_telemetry(self, rt: AssetRuntime, sample: Telemetry) -> None:
         if rt.bus is not None and rt.bus.connected:
-            prepare = _heights(rt.cfg)
+            prepare = rt.poses.prepare if rt.poses is not None else None  # the asset's, made once
             rt.bus.publish(topics.telemetry(rt.cfg.name), sample if prepare is None else prepare(sample))
 
     def _publish_status(self, rt: AssetRuntime) -> None:
