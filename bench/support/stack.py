@@ -73,6 +73,7 @@ def demo_stack(run_dir: Path, timeout_s: float = 300.0) -> Iterator[RunningStack
         "INUS_STACK_MQTT_PORT": "0",
         "INUS_STACK_MQTT_CONSUMER_PORT": "0",
         "INUS_STACK_MONGO_PORT": "0",
+        "INUS_STACK_FREE_UDP_PORTS": "1",
         "INUS_INGEST_WHEP_PORT": str(free_port()),
         "INUS_STACK_RUN_DIR": str(run_dir),
         "PYTHONUNBUFFERED": "1",

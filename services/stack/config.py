@@ -121,6 +121,10 @@ class StackSettings(BaseSettings):
         title="Embedded broker's listener for external consumers' accounts (0 or taken: a free one)",
     )
     mongo_port: int = Field(default=27017, ge=0, le=65535, title="nx-27017 port (0 or taken: a free one)")
+    free_udp_ports: bool = Field(
+        default=False,
+        title="Put ingest's UDP ports (the simulated assets' video and MAVLink) on free ones, not only when taken",
+    )
     run_dir: Path | None = Field(default=None, title="Where broker config and database live (default: temp)")
     color: bool | None = Field(default=None, title="Coloured log prefixes (default: when stdout is a TTY)")
     startup_timeout_s: float = Field(default=20.0, gt=0, title="Longest wait for the broker and database")

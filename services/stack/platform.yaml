@@ -166,6 +166,8 @@ services:
   # The simulated UAV and mast are real sources: video as H.264 in MPEG-TS over UDP with ST 0601 KLV, the UAV's
   # telemetry as MAVLink over UDP, to ingest's demo ports above (services/ingest/assets.demo.yaml); ingest
   # publishes their frames, telemetry and status. In Compose they send to host-networked ingest on the gateway.
+  # In the stack {udp:NAME} is this run's number of ingest's port NAME: the described one unless it is taken
+  # (another stack on the host), when the stack moves it and gives ingest its asset file with the port moved.
   sim-uav1:
     account: sim
     module: services.sim
@@ -173,8 +175,8 @@ services:
     optional: {compose: "profile sim"}
     settings:
       INUS_SIM_WORLD_OUTPUT: {value: stream, stack: stream}
-      INUS_SIM_WORLD_VIDEO_UDP: {stack: "127.0.0.1:5600", compose: "172.30.89.1:5600"}
-      INUS_SIM_WORLD_MAVLINK_UDP: {stack: "127.0.0.1:14550", compose: "172.30.89.1:14550"}
+      INUS_SIM_WORLD_VIDEO_UDP: {stack: "127.0.0.1:{udp:demo-uav1-video}", compose: "172.30.89.1:5600"}
+      INUS_SIM_WORLD_MAVLINK_UDP: {stack: "127.0.0.1:{udp:mavlink}", compose: "172.30.89.1:14550"}
   sim-mast1:
     account: sim
     module: services.sim
@@ -182,7 +184,7 @@ services:
     optional: {compose: "profile sim"}
     settings:
       INUS_SIM_WORLD_OUTPUT: {value: stream, stack: stream}
-      INUS_SIM_WORLD_VIDEO_UDP: {stack: "127.0.0.1:5602", compose: "172.30.89.1:5602"}
+      INUS_SIM_WORLD_VIDEO_UDP: {stack: "127.0.0.1:{udp:demo-mast1-video}", compose: "172.30.89.1:5602"}
   sim-harbour:
     account: sim
     module: services.sim

@@ -22,11 +22,14 @@ from services.stack.health import AvailabilityWatcher, HealthMonitor
 from services.stack.logs import PrefixedPrinter
 from services.stack.platform import SECRET_REF, account_variable, load_platform
 from services.stack.supervisor import SERVER_TIER, Backoff, Child, ChildFailed, ChildSpec, Supervisor
+from services.stack.udp_ports import UdpPorts, choose_udp_ports, move_asset_ports
 
 logger = logging.getLogger(__name__)
 
 REPO_ROOT = Path(__file__).resolve().parents[2]
 PORT_ATTEMPTS = 3
+ASSETS_FILE_VARIABLE = "INUS_INGEST_ASSETS_FILE"
+"""Ingest's asset file, which the stack copies with moved UDP ports where the described ones are taken."""
 
 
 def missing_main(module: str) -> str | None:
@@ -73,6 +76,11 @@ class Stack:
             for user in platform.accounts.get("readonly", [])
         }
         """The read-only accounts' passwords on the embedded broker: the environment's, else one per run."""
+        self._described_udp = {
+            name: port.port for name, port in platform.services["ingest"].ports.items() if port.protocol == "UDP"
+        }
+        self.udp = UdpPorts(dict(self._described_udp), {})
+        """This run's UDP port per described ingest port (chosen at start)."""
 
     def _run_dir(self) -> Path:
         if self.settings.run_dir is not None:
@@ -176,12 +184,16 @@ class Stack:
             "PYTHONPATH": pythonpath,
             **{key: self._expand(value, run_dir) for key, value in config.env.items()},
         }
+        if ASSETS_FILE_VARIABLE in config.env:
+            described = Path(env[ASSETS_FILE_VARIABLE])
+            env[ASSETS_FILE_VARIABLE] = str(move_asset_ports(REPO_ROOT / described, self.udp.moved, run_dir))
         availability = config.availability or (config.name if config.command is None else None)
         return ChildSpec(config.name, argv, env, REPO_ROOT, restart=config.restart, availability=availability)
 
     def _expand(self, value: str, run_dir: Path) -> str:
-        """A child's environment value with the run folder and this run's secrets filled in."""
-        return SECRET_REF.sub(lambda m: self.secrets[m.group(1)], value.replace(RUN_DIR, str(run_dir)))
+        """A child's environment value with the run folder, this run's secrets and UDP ports filled in."""
+        value = self.udp.expand(value.replace(RUN_DIR, str(run_dir)))
+        return SECRET_REF.sub(lambda m: self.secrets[m.group(1)], value)
 
     def _run_to_completion(self, spec: ChildSpec, timeout_s: float = 300.0) -> None:
         """Run a one-shot child (output prefixed like the others); raise when it fails."""
@@ -197,6 +209,7 @@ class Stack:
     def start(self) -> Endpoints:
         """Start the broker and database (unless given), the health watcher, then every enabled child."""
         run_dir = self._run_dir()
+        self.udp = choose_udp_ports(self._described_udp, always_free=self.settings.free_udp_ports)
         try:
             endpoints = Endpoints(self._broker(run_dir), self._database(run_dir))
             self.endpoints = endpoints

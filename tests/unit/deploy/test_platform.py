@@ -31,6 +31,7 @@ from services.stack.config import REPO_DIR, WHEP_PORT, ChildConfig, StackSetting
 from services.stack.logs import PrefixedPrinter
 from services.stack.platform import SECRET_REF, Platform, load_platform, secret_ref
 from services.stack.stack import Endpoints, Stack
+from services.stack.udp_ports import UdpPorts
 from services.tracking.config import TrackingSettings
 from services.usv_fusion.config import FusionSettings
 from shared.bus.config import BusSettings
@@ -378,11 +379,15 @@ def test_host_networked_ingest_reaches_the_broker_and_the_back_end_reaches_it() 
     # the simulated assets stream to host-networked ingest on the gateway, to the ports the demo's asset file opens
     demo = load_assets(ROOT / "services/ingest/assets.demo.yaml").config
     listened = {port for _, port in udp_ports(demo.assets)}
+    ingest_udp = {name: p.port for name, p in platform.services["ingest"].ports.items() if p.protocol == "UDP"}
+    described = UdpPorts(ingest_udp, {})  # the stack's {udp:NAME} where no port is taken
     for sim in ("sim-uav1", "sim-mast1"):
         for target in ("compose", "stack"):
             env = platform.env(sim, target)
             assert env["INUS_SIM_WORLD_OUTPUT"] == "stream"
-            sent = [env[k] for k in ("INUS_SIM_WORLD_VIDEO_UDP", "INUS_SIM_WORLD_MAVLINK_UDP") if k in env]
+            sent = [
+                described.expand(env[k]) for k in ("INUS_SIM_WORLD_VIDEO_UDP", "INUS_SIM_WORLD_MAVLINK_UDP") if k in env
+            ]
             host = platform.compose_gateway if target == "compose" else "127.0.0.1"
             assert all(a.startswith(f"{host}:") and int(a.rsplit(":", 1)[1]) in listened for a in sent), sent
     ingest_ports = {p.port for p in platform.services["ingest"].ports.values() if p.protocol == "UDP"}
