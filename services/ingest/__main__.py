@@ -4,33 +4,24 @@ from __future__ import annotations
 
 import logging
 import sys
-
-from pydantic import ValidationError
+import threading
 
 from services.ingest.assets_loader import AssetsFileError, load_assets
 from services.ingest.config import IngestSettings
 from services.ingest.service import IngestService
 from shared.bus import BusSettings
-from shared.runtime import configure_logging, stop_on_signals
+from shared.runtime import run_service
 
 logger = logging.getLogger("services.ingest")
 
 
-def main() -> int:
-    """Load the asset file, run, say offline on stop; exit 1 on a configuration error."""
-    if not logging.getLogger().handlers:
-        configure_logging()
+def serve(settings: IngestSettings, bus_settings: BusSettings, stop: threading.Event) -> int:
+    """Load the asset file, open the assets and serve until ``stop``, say offline; 1 where it cannot start."""
     try:
-        settings = IngestSettings()
-        bus_settings = BusSettings()
         loaded = load_assets(settings.assets_file)
-    except ValidationError as exc:
-        print(f"ingest config error: {exc}", file=sys.stderr)
-        return 1
     except AssetsFileError as exc:
         print(f"ingest: {exc}", file=sys.stderr)
         return 1
-    stop = stop_on_signals(logger)
     try:
         service = IngestService(settings, bus_settings, loaded)
     except OSError as exc:
@@ -47,6 +38,11 @@ def main() -> int:
     finally:
         service.stop()
     return 0
+
+
+def main() -> int:
+    """Run the service; exit 1 on a configuration error."""
+    return run_service("ingest", IngestSettings, serve)
 
 
 if __name__ == "__main__":
