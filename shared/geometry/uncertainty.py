@@ -163,21 +163,42 @@ class _Poses:
         )
 
 
-def _solve(
-    poses: _Poses,
-    rays_cam: FloatArray,
-    surface: Surface,
-    max_range_m: float,
-    dpos_ned: FloatArray,
-    rot_ned: FloatArray,
-) -> tuple[GroundFix, FloatArray]:
-    """Fix with the camera moved by ``dpos_ned`` and turned by ``rot_ned`` (3x3, applied in NED)."""
+@dataclass(frozen=True)
+class _Rays:
+    """Rays of every pixel with the camera moved and turned: ECEF origins (N, 3), heights (N,), directions."""
+
+    origin: FloatArray
+    h: FloatArray
+    dirs: FloatArray
+
+
+def _perturbed(poses: _Poses, rays_cam: FloatArray, dpos_ned: FloatArray, rot_ned: FloatArray) -> _Rays:
+    """The rays with the camera moved by ``dpos_ned`` and turned by ``rot_ned`` (3x3, applied in NED)."""
     rays_ned = np.einsum("nij,nj->ni", poses.cam_to_ned, rays_cam)
     rays_ned = np.einsum("ij,nj->ni", rot_ned, rays_ned)
     dirs = np.einsum("nij,nj->ni", poses.ned_to_ecef, rays_ned)
     origin = poses.origin + np.einsum("nij,j->ni", poses.ned_to_ecef, dpos_ned)
-    fix = rays_to_ground(origin, poses.h - dpos_ned[2], dirs, surface, max_range_m)
-    return fix, origin + fix.range_m[:, None] * dirs
+    return _Rays(origin, poses.h - dpos_ned[2], dirs)
+
+
+def _solve_together(sets: Sequence[_Rays], surface: Surface, max_range_m: float) -> list[GroundFix]:
+    """Each set's fixes on one surface, solved in one call: the solver's steps are paid once for all sets."""
+    fix = rays_to_ground(
+        np.concatenate([r.origin for r in sets]),
+        np.concatenate([r.h for r in sets]),
+        np.concatenate([r.dirs for r in sets]),
+        surface,
+        max_range_m,
+    )
+    out = []
+    start = 0
+    for r in sets:
+        part = slice(start, start + r.h.shape[0])
+        out.append(
+            GroundFix(fix.lat[part], fix.lon[part], fix.h[part], fix.range_m[part], fix.valid[part], fix.reason[part])
+        )
+        start = part.stop
+    return out
 
 
 def localize(
@@ -195,37 +216,44 @@ def localize(
     zero = np.zeros(3)
     eye = np.eye(3)
     rays0 = intrinsics.pixels_to_rays(px)
-    base, _ = _solve(p, rays0, surface, max_range_m, zero, eye)
     v = np.asarray(model.velocity_ned_mps, dtype=np.float64)
     w = np.radians(np.asarray(model.angular_rate_ned_dps, dtype=np.float64))
     tilt = math.radians(model.sigma_tilt_deg)
     heading = math.radians(model.sigma_heading_deg)
-    # (position offset NED, rotation vector NED, pixel offset, surface offset) per +1 sigma.
-    sources: list[tuple[FloatArray, FloatArray, FloatArray, float]] = [
-        (np.array([model.sigma_horizontal_m, 0, 0]), zero, np.zeros(2), 0.0),
-        (np.array([0, model.sigma_horizontal_m, 0]), zero, np.zeros(2), 0.0),
-        (np.array([0, 0, model.sigma_vertical_m]), zero, np.zeros(2), 0.0),
-        (zero, np.array([tilt, 0, 0]), np.zeros(2), 0.0),
-        (zero, np.array([0, tilt, 0]), np.zeros(2), 0.0),
-        (zero, np.array([0, 0, heading]), np.zeros(2), 0.0),
-        (zero, zero, np.array([model.sigma_pixel, 0.0]), 0.0),
-        (zero, zero, np.array([0.0, model.sigma_pixel]), 0.0),
-        (v * model.sigma_time_s, w * model.sigma_time_s, np.zeros(2), 0.0),
-        (zero, zero, np.zeros(2), model.sigma_surface_m),
+    # (position offset NED, rotation vector NED, pixel offset) per +1 sigma, on the surface itself.
+    sources: list[tuple[FloatArray, FloatArray, FloatArray]] = [
+        (np.array([model.sigma_horizontal_m, 0, 0]), zero, np.zeros(2)),
+        (np.array([0, model.sigma_horizontal_m, 0]), zero, np.zeros(2)),
+        (np.array([0, 0, model.sigma_vertical_m]), zero, np.zeros(2)),
+        (zero, np.array([tilt, 0, 0]), np.zeros(2)),
+        (zero, np.array([0, tilt, 0]), np.zeros(2)),
+        (zero, np.array([0, 0, heading]), np.zeros(2)),
+        (zero, zero, np.array([model.sigma_pixel, 0.0])),
+        (zero, zero, np.array([0.0, model.sigma_pixel])),
+        (v * model.sigma_time_s, w * model.sigma_time_s, np.zeros(2)),
     ]
-    cov = np.zeros((n, 3, 3))
-    defined = base.valid.copy()
-    for dpos, rotvec, dpix, dh in sources:
-        if not (np.any(dpos) or np.any(rotvec) or np.any(dpix) or dh):
+    sets = [_perturbed(p, rays0, zero, eye)]
+    for dpos, rotvec, dpix in sources:
+        if not (np.any(dpos) or np.any(rotvec) or np.any(dpix)):
             continue
-        cols = []
         for sign in (1.0, -1.0):
             rays = rays0 if not np.any(dpix) else intrinsics.pixels_to_rays(px + sign * dpix)
-            surf = surface.shifted(sign * dh) if dh else surface
-            fix, x = _solve(p, rays, surf, max_range_m, sign * dpos, small_rotation(sign * rotvec))
-            defined &= fix.valid
-            cols.append(x)
-        j = 0.5 * (cols[0] - cols[1])
+            sets.append(_perturbed(p, rays, sign * dpos, small_rotation(sign * rotvec)))
+    base, *moved = _solve_together(sets, surface, max_range_m)
+    pairs = list(zip(moved[0::2], moved[1::2], sets[1::2], sets[2::2], strict=True))
+    if model.sigma_surface_m:  # the surface itself off by +-1 sigma: the base rays on two other surfaces
+        dh = model.sigma_surface_m
+        (up,) = _solve_together(sets[:1], surface.shifted(dh), max_range_m)
+        (down,) = _solve_together(sets[:1], surface.shifted(-dh), max_range_m)
+        pairs.append((up, down, sets[0], sets[0]))
+    cov = np.zeros((n, 3, 3))
+    defined = base.valid.copy()
+    for plus, minus, plus_rays, minus_rays in pairs:
+        defined &= plus.valid & minus.valid
+        j = 0.5 * (
+            (plus_rays.origin + plus.range_m[:, None] * plus_rays.dirs)
+            - (minus_rays.origin + minus.range_m[:, None] * minus_rays.dirs)
+        )
         cov += j[:, :, None] * j[:, None, :]
 
     enu = np.full((n, 3, 3), np.nan)
