@@ -64,6 +64,12 @@ class DetectionSettings(BaseSettings):
     )
     batch_size: int = Field(default=4, ge=1, le=64, title="Most waiting frames run as one batch")
     queue_size: int = Field(default=8, ge=1, le=1000, title="Frames waiting at most (the oldest are dropped)")
+    frames_per_camera: int = Field(
+        default=1,
+        ge=1,
+        le=1000,
+        title="Frames of one camera waiting at most: a newer one supersedes the oldest (the tracker bridges the gap)",
+    )
     models_dir: Path | None = Field(default=None, title="Folder of the platform's models (default: models/)")
     threads: int | None = Field(default=None, ge=1, title="onnxruntime threads per model (default: all cores)")
 

@@ -1,9 +1,9 @@
 """Wiring of the detection service: frames in (shared subscription) -> detectors -> detections out.
 
-The bus handler only queues frames; one worker takes what is waiting (up to ``batch_size``), skips frames
-older than ``max_age_s``, decodes them, runs each detector once over its frames (a batch across cameras),
-filters per camera (classes, score, regions) and publishes one Detections message per frame, with the
-frame reference passed through unchanged.
+The bus handler only queues frames, each camera's newest (``frames_per_camera``); one worker takes what is
+waiting (up to ``batch_size``), skips frames older than ``max_age_s``, decodes them, runs each detector once
+over its frames (a batch across cameras), filters per camera (classes, score, regions) and publishes one
+Detections message per frame, with the frame reference passed through unchanged.
 """
 
 from __future__ import annotations
@@ -97,6 +97,7 @@ class DetectionService:
         self.counters = {
             "received": 0,
             "dropped": 0,
+            "superseded": 0,
             "stale": 0,
             "bad_image": 0,
             "no_detector": 0,
@@ -108,13 +109,20 @@ class DetectionService:
     # --- intake (bus thread) ------------------------------------------------------------------
 
     def on_frame(self, delivery: Delivery) -> None:
-        """Queue a frame, dropping the oldest waiting one when the queue is full."""
+        """Queue a frame: it supersedes its camera's oldest waiting one when that camera has
+        ``frames_per_camera`` waiting (a detection late by a queue is worth less than a fresh one), and the
+        oldest waiting frame is dropped when the queue is full."""
         header = delivery.message
         if not isinstance(header, FrameHeader) or not isinstance(delivery.data, bytes):
             raise TypeError(f"expected a frame on {delivery.topic}")
+        camera = (header.frame.asset, header.frame.camera)
         with self._cond:
             self.counters["received"] += 1
-            if len(self._queue) >= self.settings.queue_size:
+            waiting = [i for i, p in enumerate(self._queue) if (p.header.frame.asset, p.header.frame.camera) == camera]
+            if len(waiting) >= self.settings.frames_per_camera:
+                del self._queue[waiting[0]]
+                self.counters["superseded"] += 1
+            elif len(self._queue) >= self.settings.queue_size:
                 self._queue.popleft()
                 self.counters["dropped"] += 1
             self._queue.append(PendingFrame(header, delivery.data))

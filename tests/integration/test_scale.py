@@ -110,7 +110,12 @@ def test_detection_workers_split_frames_and_detect_each_once(mqtt_broker: Secure
     stop = threading.Event()
     settings = [
         DetectionSettings(
-            instance=f"w{i}", share_group=share, default=CameraDetection(detector="obia"), max_age_s=60, queue_size=1000
+            instance=f"w{i}",
+            share_group=share,
+            default=CameraDetection(detector="obia"),
+            max_age_s=60,
+            queue_size=1000,
+            frames_per_camera=1000,
         )
         for i in range(2)
     ]

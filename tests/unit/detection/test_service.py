@@ -109,7 +109,7 @@ def test_frames_are_batched_across_cameras_and_the_header_passes_through() -> No
 
 
 def test_old_frames_are_skipped_and_a_full_queue_drops_the_oldest() -> None:
-    svc, _ = service(DetectionSettings(queue_size=2, batch_size=8, max_age_s=0.5))
+    svc, _ = service(DetectionSettings(queue_size=2, frames_per_camera=8, batch_size=8, max_age_s=0.5))
     for seq in range(3):
         svc.on_frame(delivery(pending(seq=seq, age_s=0.1 if seq else 2.0)))
     batch = svc.take(0.0)
@@ -120,10 +120,20 @@ def test_old_frames_are_skipped_and_a_full_queue_drops_the_oldest() -> None:
 
 
 def test_batch_size_caps_what_is_taken() -> None:
-    svc, _ = service(DetectionSettings(batch_size=2))
+    svc, _ = service(DetectionSettings(batch_size=2, frames_per_camera=8))
     for seq in range(5):
         svc.on_frame(delivery(pending(seq=seq)))
     assert len(svc.take(0.0)) == 2 and svc.stats()["queued"] == 3
+
+
+def test_a_cameras_newer_frame_supersedes_the_one_waiting_and_other_cameras_keep_theirs() -> None:
+    svc, _ = service(DetectionSettings(batch_size=8))
+    for seq in range(4):
+        svc.on_frame(delivery(pending("cam", seq=seq)))
+    svc.on_frame(delivery(pending("ir2", seq=9)))
+    batch = svc.take(0.0)
+    assert [(p.header.frame.camera, p.header.frame.seq) for p in batch] == [("cam", 3), ("ir2", 9)]
+    assert svc.stats()["superseded"] == 3 and svc.stats()["dropped"] == 0
 
 
 def test_per_camera_class_score_and_region_filters() -> None:
