@@ -9,6 +9,7 @@ from pathlib import Path
 from pydantic import BaseModel, ConfigDict, Field, field_validator
 from pydantic_settings import BaseSettings, SettingsConfigDict
 
+from services.detection.slicing import SlicingConfig
 from shared.contracts.common import ObjectClass
 
 logger = logging.getLogger(__name__)
@@ -35,6 +36,9 @@ class CameraDetection(BaseModel):
     )
     exclude: list[Polygon] = Field(
         default_factory=list, title="Regions (polygons, x y normalised to [0, 1]) whose boxes are dropped"
+    )
+    slicing: SlicingConfig | None = Field(
+        default=None, title="Sliced inference for high-resolution frames (tiles, overlap, full-frame pass); None: off"
     )
 
     @field_validator("include", "exclude")
@@ -66,6 +70,9 @@ class DetectionSettings(BaseSettings):
     queue_size: int = Field(default=8, ge=1, le=1000, title="Frames waiting at most (the oldest are dropped)")
     models_dir: Path | None = Field(default=None, title="Folder of the platform's models (default: models/)")
     threads: int | None = Field(default=None, ge=1, title="onnxruntime threads per model (default: all cores)")
+    reload_check_s: float = Field(
+        default=2.0, ge=0, le=3600, title="Look for changed model files this often (s) and reload them; 0: never"
+    )
 
     @field_validator("cameras")
     @classmethod

@@ -65,6 +65,32 @@ def build_detector(name: str, models_dir: Path | None = None, threads: int | Non
     raise ValueError(f"unknown detector {name!r}: use thermal, rgb, obia, yolo:PATH, retinanet:PATH or a .yaml config")
 
 
+def detector_files(name: str, models_dir: Path | None = None) -> tuple[Path, ...]:
+    """The files the detector called ``name`` is built from (none for ``obia``): what a reload watches.
+
+    A config file counts with the model file it names (read anew each time, so a changed ``model:`` counts).
+    """
+    folder = models_dir or MODELS_DIR
+    if name == "obia":
+        return ()
+    if name in BUILTIN_MODELS:
+        return (folder / BUILTIN_MODELS[name],)
+    for prefix in ("retinanet:", "yolo:"):
+        if name.startswith(prefix):
+            return (Path(name.removeprefix(prefix)),)
+    path = Path(name)
+    if name.endswith((".yaml", ".yml")):
+        try:
+            config = yaml.safe_load(path.read_text()) or {}
+        except (OSError, yaml.YAMLError):
+            return (path,)
+        model = config.get("model") if isinstance(config, dict) else None
+        if isinstance(model, str):
+            return (path, model_path if (model_path := Path(model)).is_absolute() else path.parent / model_path)
+        return (path,)
+    return (path,)
+
+
 def default_detector_name(image: np.ndarray) -> str:
     """The detector a camera of this image's kind uses: ``thermal`` for one-channel frames, else ``rgb``."""
     return "thermal" if is_grey(image) else "rgb"

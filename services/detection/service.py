@@ -15,16 +15,17 @@ import threading
 import time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
-from pathlib import Path
 from typing import Any
 
 import cv2
 import numpy as np
 
+from services.detection.cache import DetectorCache, DetectorFactory, FileLister
 from services.detection.classes import ClassMap
 from services.detection.config import CameraDetection, DetectionSettings, Polygon
 from services.detection.detector import Detector, RawDetection
-from services.detection.registry import build_detector
+from services.detection.registry import build_detector, detector_files
+from services.detection.slicing import SlicedDetector, SlicingConfig
 from shared.bus import Bus, Delivery
 from shared.contracts import topics
 from shared.contracts.base import Message
@@ -38,7 +39,6 @@ logger = logging.getLogger(__name__)
 
 SERVICE = "detection"
 Publish = Callable[[str, Message], Any]
-DetectorFactory = Callable[[str, Path | None, int | None], Detector]
 
 
 @dataclass(frozen=True, slots=True)
@@ -82,16 +82,17 @@ class DetectionService:
         publish: Publish,
         *,
         factory: DetectorFactory = build_detector,
+        files: FileLister = detector_files,
         clock: Callable[[], float] = time.time,
     ) -> None:
         self.settings = settings
         self._publish = publish
-        self._factory = factory
         self._clock = clock
         self._queue: collections.deque[PendingFrame] = collections.deque()
         self._cond = threading.Condition()
-        self._detectors: dict[str, Detector] = {}
-        self._broken: dict[str, str] = {}
+        self.detectors = DetectorCache(
+            factory, files, settings.models_dir, settings.threads, settings.reload_check_s, clock
+        )
         self._labels = ClassMap()
         self.staleness = Staleness(settings.max_age_s, clock)
         self.counters = {
@@ -131,23 +132,12 @@ class DetectionService:
     # --- work (worker thread) -----------------------------------------------------------------
 
     def detector(self, name: str) -> Detector | None:
-        """The detector called ``name``, loaded once; None (logged once) if it cannot be loaded."""
-        if name in self._detectors:
-            return self._detectors[name]
-        if name in self._broken:
-            return None
-        try:
-            found = self._factory(name, self.settings.models_dir, self.settings.threads)
-        except (OSError, ValueError) as exc:
-            self._broken[name] = str(exc)
-            logger.error("detector %r cannot be loaded: %s; its frames are skipped", name, exc)
-            return None
-        self._detectors[name] = found
-        return found
+        """The detector called ``name``, loaded once and again when its files change; None if none loads."""
+        return self.detectors.get(name)
 
     def process(self, batch: Sequence[PendingFrame]) -> list[Detections]:
         """Detect in a batch of frames and publish the results; returns the messages published."""
-        groups: dict[str, list[tuple[PendingFrame, np.ndarray]]] = {}
+        groups: dict[tuple[str, SlicingConfig | None], list[tuple[PendingFrame, np.ndarray]]] = {}
         for item in batch:
             frame = item.header.frame
             if not self.staleness.admit(frame.capture_time):
@@ -160,14 +150,15 @@ class DetectionService:
                 logger.warning(reason)
                 self._publish(topics.dead_letter(SERVICE), _dead_letter(item, reason))
                 continue
-            name = frame_detector_name(item.header, self.settings.camera(frame.asset, frame.camera))
-            groups.setdefault(name, []).append((item, image))
+            camera = self.settings.camera(frame.asset, frame.camera)
+            groups.setdefault((frame_detector_name(item.header, camera), camera.slicing), []).append((item, image))
         published = []
-        for name, members in groups.items():
-            detector = self.detector(name)
-            if detector is None:
+        for (name, slicing), members in groups.items():
+            loaded = self.detector(name)
+            if loaded is None:
                 self.counters["no_detector"] += len(members)
                 continue
+            detector = loaded if slicing is None else SlicedDetector(loaded, slicing)
             started = time.perf_counter()
             results = detector.detect_batch([image for _, image in members])
             per_frame_ms = (time.perf_counter() - started) * 1000 / len(members)
@@ -220,7 +211,7 @@ class DetectionService:
     def stats(self) -> dict[str, int]:
         """Counters since start."""
         with self._cond:
-            return {**self.counters, "queued": len(self._queue)}
+            return {**self.counters, **self.detectors.counters, "queued": len(self._queue)}
 
 
 def subscribe(service: DetectionService, bus: Bus) -> None:
