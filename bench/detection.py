@@ -9,6 +9,11 @@
 The thermal model gets synthetic grey 640x512 frames; a three-channel model (the RGB model) gets 1280x720 frames
 rendered by the simulated world's survey UAV (``uav1/rgb``, seed 7, one every 3 s of flight).
 
+``sliced_fps_3840x2160``: frames/s of sliced inference (``services.detection.slicing``, default settings: 1280x720
+tiles with 128 px overlap and the downscaled full frame, one batch) with the shipped RGB model, whatever
+``--model`` is, on the survey UAV's frames enlarged to 3840x2160. ``load_average`` is the machine's 1-minute load
+at the end (the figures are worth what the machine's other work leaves them).
+
 Run: .venv/bin/python -m bench.detection [--model models/thermal_detector.onnx] [--seconds 10] [--quick]
 (prints one JSON object on its last line; ``--quick``: 1 s per side and 4 frames, for the test suite)
 """
@@ -18,6 +23,7 @@ from __future__ import annotations
 import argparse
 import json
 import logging
+import os
 import threading
 import time
 from collections.abc import Sequence
@@ -32,6 +38,7 @@ from services.detection.config import CameraDetection, DetectionSettings
 from services.detection.preprocess import letterbox, to_tensor
 from services.detection.registry import MODELS_DIR
 from services.detection.service import DetectionService, subscribe
+from services.detection.slicing import SlicedDetector, SlicingConfig
 from services.detection.yolo import YoloConfig, YoloDetector
 from shared.bus import Bus, BusSettings, Delivery
 from shared.contracts import topics
@@ -52,6 +59,10 @@ KEYS = (
     "detector_ratio",
     "frames_published",
     "detections_received",
+    "sliced_fps_3840x2160",
+    "sliced_tiles",
+    "slicing",
+    "load_average",
     "bare_side",
     "service_side",
     "quick",
@@ -117,6 +128,20 @@ def detector_fps(detector: YoloDetector, frames: Sequence[np.ndarray], seconds: 
         detector.detect(frames[done % len(frames)])
         done += 1
     return done / (time.perf_counter() - started)
+
+
+def sliced_fps(frames: Sequence[np.ndarray], seconds: float, threads: int | None) -> tuple[float, int, SlicingConfig]:
+    """Frames/s of the shipped RGB model's sliced ``detect`` on the frames enlarged to 3840x2160 (at least two
+    frames timed), the tiles per frame and the slicing settings used."""
+    config = SlicingConfig()
+    sliced = SlicedDetector(YoloDetector(YoloConfig(model=MODELS_DIR / "rgb_detector.onnx", threads=threads)), config)
+    large = [cv2.resize(f, (3840, 2160), interpolation=cv2.INTER_LINEAR) for f in frames[:4]]
+    sliced.detect(large[0])
+    done, started = 0, time.perf_counter()
+    while done < 2 or time.perf_counter() - started < seconds:
+        sliced.detect(large[done % len(large)])
+        done += 1
+    return done / (time.perf_counter() - started), len(sliced.tiles(large[0])), config
 
 
 def service_fps(
@@ -195,6 +220,8 @@ def main(argv: list[str] | None = None) -> None:
     bare = bare_fps(detector, frames, args.seconds)
     pipeline = detector_fps(detector, frames, args.seconds)
     served, published, returned = service_fps(args.model, frames, args.seconds, 1.25 * bare, args.threads)
+    rgb_frames = frames if detector.model.channels == 3 else simulated_rgb_frames(min(args.frames, 4))
+    sliced, tiles, slicing = sliced_fps(rgb_frames, args.seconds, args.threads)
     result = {
         "model": args.model.name,
         "input": list(detector.input_size),
@@ -207,6 +234,10 @@ def main(argv: list[str] | None = None) -> None:
         "detector_ratio": round(pipeline / bare, 3),
         "frames_published": published,
         "detections_received": returned,
+        "sliced_fps_3840x2160": round(sliced, 3),
+        "sliced_tiles": tiles + int(slicing.full_frame),
+        "slicing": slicing.model_dump(mode="json"),
+        "load_average": round(os.getloadavg()[0], 2),
         "bare_side": BARE_SIDE,
         "service_side": SERVICE_SIDE,
         "quick": args.quick,

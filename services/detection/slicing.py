@@ -47,6 +47,9 @@ class SlicingConfig(BaseModel):
     full_frame: bool = Field(default=True, title="Add a pass over the whole frame, downscaled (large objects)")
     edge_margin: float = Field(default=2.0, ge=0, title="A box this close (px) to an inner tile edge counts as cut")
     nms_iou: float = Field(default=0.5, gt=0.0, le=1.0, title="IoU of the NMS that merges the tiles' boxes")
+    batch: int = Field(
+        default=32, ge=1, le=256, title="Most tiles per detector call (one ONNX batch; bounds the memory it takes)"
+    )
 
     @model_validator(mode="after")
     def _overlap_fits(self) -> SlicingConfig:
@@ -234,7 +237,8 @@ class SlicedDetector:
         return self.detect_batch([image])[0]
 
     def detect_batch(self, images: Sequence[np.ndarray]) -> list[list[RawDetection]]:
-        """Detections in each frame; every tile of every frame goes to the inner detector in one call."""
+        """Detections in each frame; the tiles of all the frames go to the inner detector together, ``batch`` at
+        a time (one ONNX run each where the model's batch is dynamic)."""
         crops: list[np.ndarray] = []
         plan: list[tuple[int, Tile | None]] = []
         sliced: set[int] = set()
@@ -252,7 +256,9 @@ class SlicedDetector:
             if self.config.full_frame:
                 crops.append(image)
                 plan.append((index, None))
-        found = self.inner.detect_batch(crops)
+        found: list[list[RawDetection]] = []
+        for start in range(0, len(crops), self.config.batch):
+            found.extend(self.inner.detect_batch(crops[start : start + self.config.batch]))
         self.classes = self.inner.classes
         pieces: list[list[Piece]] = [[] for _ in images]
         for number, ((index, source), dets) in enumerate(zip(plan, found, strict=True)):

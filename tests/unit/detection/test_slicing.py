@@ -98,13 +98,16 @@ def test_objects_on_tile_seams_are_reported_once(spots: YoloDetector) -> None:
 
 def test_every_tile_of_every_frame_goes_to_the_detector_in_one_call(spots: YoloDetector) -> None:
     counting = Batches(spots)
-    sliced = SlicedDetector(counting, TILES)
+    sliced = SlicedDetector(counting, TILES.model_copy(update={"batch": 64}))
     squares = [(100, 100, 20)], [(3000, 1500, 20)]
     found = sliced.detect_batch([frame(*squares[0]), frame(*squares[1]), np.zeros((480, 640, 3), np.uint8)])
     assert counting.calls == [2 * (28 + 1) + 1]
     assert_found_once(found[0], squares[0])
     assert_found_once(found[1], squares[1])
     assert found[2] == []
+    capped = Batches(spots)
+    again = SlicedDetector(capped, TILES.model_copy(update={"batch": 25})).detect_batch([frame(*squares[0])])
+    assert capped.calls == [25, 4] and again == [found[0]]
 
 
 def test_no_full_frame_pass_when_turned_off(spots: YoloDetector) -> None:
