@@ -11,6 +11,7 @@ from typing import Any
 
 from evaluation.detection.datasets import FORMATS
 from evaluation.detection.evaluate import evaluate
+from services.detection.slicing import SlicingConfig
 
 logger = logging.getLogger(__name__)
 
@@ -37,8 +38,27 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--iou", type=float, default=0.5, help="IoU for a match (default 0.5)")
     parser.add_argument("--score-threshold", type=float, help="operating threshold (default: the detector's)")
     parser.add_argument("--plot", type=Path, help="write the precision-recall plot (PNG) here")
+    parser.add_argument(
+        "--slice",
+        type=_slicing,
+        metavar="WxH:OVERLAP[:nofull]",
+        help="sliced inference: W x H tiles overlapping by OVERLAP px, plus the downscaled frame unless "
+        ":nofull (e.g. 1280x720:128; off by default)",
+    )
     parser.add_argument("--json", action="store_true", help="print one JSON object")
     parser.add_argument("--no-progress", action="store_true", help="no progress bar")
+
+
+def _slicing(text: str) -> SlicingConfig:
+    try:
+        return SlicingConfig.parse(text)
+    except ValueError as exc:
+        raise argparse.ArgumentTypeError(str(exc)) from exc
+
+
+def _tiles(slicing: dict[str, Any]) -> str:
+    height, width = slicing["tile"]
+    return f"{width}x{height}:{slicing['overlap']}" + ("" if slicing["full_frame"] else ":nofull")
 
 
 def _fmt(value: float | None) -> str:
@@ -49,7 +69,8 @@ def render(result: dict[str, Any]) -> str:
     """A short human-readable table of an evaluation result."""
     lines = [
         f"detector {result['detector']}  images {result['images']}  IoU {result['iou_threshold']}  "
-        f"threshold {result['score_threshold']:.4f}",
+        f"threshold {result['score_threshold']:.4f}"
+        + (f"  sliced {_tiles(result['slicing'])}" if result.get("slicing") else ""),
         f"{'class':<10} {'GT':>6} {'TP':>6} {'FP':>6} {'FN':>6} {'CM':>6} {'CR':>6} {'Q':>6} {'AP50':>6}",
     ]
     for name, c in result["per_class"].items():
@@ -77,6 +98,7 @@ def run(args: argparse.Namespace) -> int:
         score_threshold=args.score_threshold,
         plot=args.plot,
         progress=not args.no_progress,
+        slicing=args.slice,
     )
     print(json.dumps(result) if args.json else render(result))
     return 0

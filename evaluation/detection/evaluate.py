@@ -26,6 +26,7 @@ from services.detection.classes import PLATFORM_CLASSES, ClassMap
 from services.detection.detector import Detector, RawDetection
 from services.detection.nms import pairwise_iou
 from services.detection.registry import build_detector, default_detector_name
+from services.detection.slicing import SlicedDetector, SlicingConfig
 
 logger = logging.getLogger(__name__)
 
@@ -232,6 +233,7 @@ def evaluate(
     progress: bool = True,
     detector: Detector | None = None,
     models_dir: Path | None = None,
+    slicing: SlicingConfig | None = None,
 ) -> dict[str, Any]:
     """Evaluate a detector on an annotated image set; returns CM, CR, Q, mAP50, per_class and counts.
 
@@ -240,7 +242,8 @@ def evaluate(
 
     ``detector_name`` picks the detector (see ``registry.build_detector``); None picks the one a camera of
     that kind would use (the thermal model for one-channel frames). ``score_threshold`` overrides the
-    detector's operating point for CM/CR/Q; ``plot`` writes a precision-recall PNG there.
+    detector's operating point for CM/CR/Q; ``plot`` writes a precision-recall PNG there; ``slicing`` runs
+    the detector on tiles as a camera with these slicing settings would (``services.detection.slicing``).
     """
     image_dirs = [images_dir] if isinstance(images_dir, (str, Path)) else list(images_dir)
     label_dirs = [labels_dir] if isinstance(labels_dir, (str, Path)) else list(labels_dir)
@@ -258,6 +261,8 @@ def evaluate(
     if detector is None:
         detector_name = detector_name or default_detector_name(read_image(samples[0].image))
         detector = build_detector(detector_name, models_dir=models_dir)
+    if slicing is not None:
+        detector = SlicedDetector(detector, slicing)
     tallies = run_detector(
         detector,
         samples,
@@ -269,6 +274,7 @@ def evaluate(
     operating = detector.score_threshold if score_threshold is None else score_threshold
     result = summarise(tallies, operating)
     result.update(detector=detector.name, images=len(samples), iou_threshold=iou_threshold)
+    result["slicing"] = slicing.model_dump(mode="json") if slicing is not None else None
     if plot is not None:
         save_pr_plot(
             pr_curves(tallies), {c: v["AP50"] for c, v in result["per_class"].items()}, Path(plot), detector.name

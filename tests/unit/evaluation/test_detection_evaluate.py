@@ -22,7 +22,7 @@ from evaluation.detection.evaluate import (
 )
 from services.detection.classes import IGNORE
 from services.detection.detector import RawDetection
-from tests.unit.detection.detection_onnx_builders import constant_model
+from tests.unit.detection.detection_onnx_builders import bright_spot_model, constant_model
 
 
 def det(box: tuple[float, float, float, float], score: float, label: str) -> RawDetection:
@@ -195,3 +195,28 @@ def test_the_precision_recall_plot_is_a_png(tmp_path: Path) -> None:
     path = save_pr_plot(curves, {"person": 0.75, "vehicle": None}, tmp_path / "plots" / "m.png", "t")
     image = cv2.imread(str(path))
     assert image is not None and image.shape[0] > 300 and image.shape[1] > 300
+
+
+def test_cli_evaluates_with_slicing(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    """A 20 px person in a 4K frame: missed on the whole frame, found with ``--slice``."""
+    images, labels = tmp_path / "images", tmp_path / "labels"
+    images.mkdir()
+    labels.mkdir()
+    frame = np.zeros((2160, 3840, 3), np.uint8)
+    frame[1000:1020, 2000:2020] = 255
+    cv2.imwrite(str(images / "f.png"), frame)
+    (labels / "f.txt").write_text(f"0 {2010 / 3840} {1010 / 2160} {20 / 3840} {20 / 2160}\n")
+    (labels / "classes.txt").write_text("person\n")
+    model = bright_spot_model(tmp_path / "spots.onnx")
+    argv = ["--images", str(images), "--labels", str(labels), "--format", "yolo", "--detector", str(model)]
+    assert eval_cli.main([*argv, "--json", "--no-progress"]) == 0
+    whole = json.loads(capsys.readouterr().out)
+    assert (whole["TP"], whole["FN"], whole["slicing"]) == (0, 1, None)
+    assert eval_cli.main([*argv, "--slice", "640x640:64", "--json", "--no-progress"]) == 0
+    sliced = json.loads(capsys.readouterr().out)
+    assert (sliced["TP"], sliced["FP"], sliced["FN"]) == (1, 0, 0)
+    assert sliced["slicing"]["tile"] == [640, 640] and sliced["slicing"]["overlap"] == 64
+    assert eval_cli.main([*argv, "--slice", "640x640:64:nofull", "--no-progress"]) == 0
+    assert "sliced 640x640:64:nofull" in capsys.readouterr().out
+    with pytest.raises(SystemExit):
+        eval_cli.main([*argv, "--slice", "640x640:700"])
