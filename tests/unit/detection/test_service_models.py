@@ -112,3 +112,11 @@ def test_the_files_a_detector_is_built_from(tmp_path: Path) -> None:
     assert detector_files("rgb", tmp_path) == (tmp_path / "rgb_detector.onnx",)
     assert detector_files("retinanet:/x/r.onnx") == (Path("/x/r.onnx"),)
     assert detector_files("obia") == ()
+
+
+def test_slicing_settings_are_read_per_camera_and_checked() -> None:
+    settings = DetectionSettings.model_validate({"cameras": {"uav1/rgb": {"slicing": {"tile": [1080, 1920]}}}})
+    assert settings.camera("uav1", "rgb").slicing == SlicingConfig(tile=(1080, 1920), overlap=128)
+    assert settings.camera("uav1", "ir").slicing is None
+    with pytest.raises(ValueError, match="overlap"):
+        DetectionSettings.model_validate({"cameras": {"uav1/rgb": {"slicing": {"tile": [100, 100], "overlap": 100}}}})
