@@ -29,6 +29,7 @@ from pydantic import Field, model_validator
 from pydantic_settings import BaseSettings, SettingsConfigDict
 
 from services.sim.world.config import WorldConfig
+from services.sim.world.pacing import RenderedFrame, RenderLead
 from services.sim.world.presets import PRESETS, SimCamera
 from services.sim.world.render import RenderOptions
 from services.sim.world.scene import World, get_world
@@ -267,12 +268,16 @@ class CameraAsset:
             near = [sim.telemetry.sample(k) for k in range(k0 - 3, k0 + 4)]
         return frame.result.image, interpolated_pose(near, t)
 
-    def stream_frame(self, camera: str, t: float) -> int:
-        """Render the frame of ``camera`` at world time ``t`` and send it with its KLV; returns its PTS."""
+    def render_for_stream(self, camera: str, t: float) -> RenderedFrame:
+        """The frame of ``camera`` at world time ``t`` with its KLV packet, ready to be sent at ``t``."""
         image, pose = self._render(camera, t)
         capture = self.epoch + timedelta(seconds=t)
         klv = None if pose is None else frame_klv(self.name, pose[0], capture, self.world.cfg.geoid_undulation_m)
-        pts = self.streams[camera].write(image, t, klv)
+        return RenderedFrame(t, image, klv)
+
+    def send_frame(self, camera: str, frame: RenderedFrame) -> int:
+        """Encode and send a rendered frame on the camera's stream; returns its PTS."""
+        pts = self.streams[camera].write(frame.image, frame.t, frame.klv)
         self.seq[camera] += 1
         return pts
 
@@ -404,28 +409,44 @@ class CameraAsset:
         next_tel = math.ceil(self.settings.start_s * rate)
         next_status = 0.0
         delay = self.settings.telemetry.delay_s
+        lead = RenderLead(fps)
+        ready: dict[str, RenderedFrame] = {}
         while not stop.is_set():
             now = self.world_time()
             while (next_tel / rate) + delay <= now:
                 self.publish_telemetry(next_tel)
                 next_tel += 1
             for name in self.sims:
+                if name in ready:
+                    if ready[name].t <= now:
+                        self.send_frame(name, ready.pop(name))
+                    continue
                 tick = next_frame[name]
                 t = self.settings.start_s + tick / fps[name]
-                if t <= now:
-                    late = int((now - t) * fps[name])
+                if t - lead.of(name) <= now:
+                    late = max(0, int((now - t) * fps[name]))
                     if late:
                         self.dropped[name] += late
                     t_frame = self.settings.start_s + (tick + late) / fps[name]
-                    if self.streams:
-                        self.stream_frame(name, t_frame)
-                    else:
-                        self.publish_frame(name, t_frame)
                     next_frame[name] = tick + late + 1
+                    if not self.streams:
+                        self.publish_frame(name, t_frame)
+                        continue
+                    started = time.monotonic()
+                    frame = self.render_for_stream(name, t_frame)
+                    lead.took(name, time.monotonic() - started)
+                    if t_frame <= self.world_time():
+                        self.send_frame(name, frame)
+                    else:
+                        ready[name] = frame
             if now >= next_status and not self.streams:
                 self.publish_status()
                 next_status = now + self.settings.status_period_s
-            due = min([self.settings.start_s + next_frame[n] / fps[n] for n in self.sims] + [next_tel / rate + delay])
+            frames_due = [
+                ready[n].t if n in ready else self.settings.start_s + next_frame[n] / fps[n] - lead.of(n)
+                for n in self.sims
+            ]
+            due = min([*frames_due, next_tel / rate + delay])
             stop.wait(max(0.0, due - self.world_time()))
 
 

@@ -3,12 +3,15 @@ on the bus but command acks."""
 
 from __future__ import annotations
 
+import threading
+import time
 from datetime import UTC, datetime, timedelta
 
 import pytest
 from pydantic import ValidationError
 
 from services.sim.world.asset import CameraAsset, WorldAssetSettings, cameras_of
+from services.sim.world.pacing import RenderLead
 from services.sim.world.scene import World
 from shared.media.errors import StreamTimeout
 from shared.media.h264 import H264Decoder
@@ -36,7 +39,7 @@ def test_the_mast_streams_h264_with_its_pose_in_klv_and_publishes_nothing(small_
     fps = asset.sims["thermal"].cam.spec.fps
     times = [3.0 + k / fps for k in range(6)]
     for t in times:
-        asset.stream_frame("thermal", t)
+        asset.send_frame("thermal", asset.render_for_stream("thermal", t))
     asset.publish_telemetry(30)
     asset.close()
     assert bus.frames == [] and bus.messages == []  # ingest publishes what the stream carries
@@ -62,3 +65,49 @@ def test_the_mast_streams_h264_with_its_pose_in_klv_and_publishes_nothing(small_
     assert first.sensor_lon_deg == pytest.approx(mast.lon, abs=1e-6)
     assert first.sensor_true_alt_m == pytest.approx(mast.h - small_world.cfg.geoid_undulation_m, abs=0.5)
     assert first.sensor_hfov_deg == pytest.approx(32.0, abs=0.1)
+
+
+def test_the_render_lead_follows_render_times_and_stays_within_a_frame_period() -> None:
+    lead = RenderLead({"rgb": 10.0, "thermal": 25.0})
+    assert lead.of("rgb") == 0.0  # nothing measured yet: draw at the capture time
+    lead.took("rgb", 0.04)
+    assert lead.of("rgb") == pytest.approx(1.25 * 0.04)
+    for _ in range(50):
+        lead.took("rgb", 0.02)
+    assert lead.of("rgb") == pytest.approx(1.25 * 0.02, rel=0.01)
+    lead.took("thermal", 0.5)
+    assert lead.of("thermal") == pytest.approx(1 / 25)  # at most one frame ahead
+
+
+def test_a_running_camera_draws_ahead_but_sends_no_frame_before_its_capture_time(small_world: World) -> None:
+    receiver = DatagramSource("127.0.0.1", 0, timeout_s=2.0)
+    settings = WorldAssetSettings(
+        asset="mast1", seed=small_world.cfg.seed, output="stream", video_udp=f"127.0.0.1:{receiver.port}"
+    )
+    asset = CameraAsset(small_world, cameras_of("mast1"), RecordingBus(), settings, EPOCH)
+    stop = threading.Event()
+    runner = threading.Thread(target=asset.run, args=(stop,), daemon=True)
+    runner.start()
+    arrived: dict[int, float] = {}  # a frame's PTS: the wall clock when it came
+    captured: dict[int, float] = {}  # a frame's PTS: the capture time its KLV packet says
+    reader = TsReader(receiver, live=True, timeout_s=2.0)
+    klv = KlvStreamReader()
+    try:
+        for unit in reader:
+            if unit.pts is None:
+                continue
+            if isinstance(unit, VideoUnit):
+                arrived[unit.pts] = time.time()
+            elif isinstance(unit, KlvUnit):
+                captured.update((unit.pts, ls.precision_time_us / 1e6) for _, ls in klv.feed(unit.data))
+            if len(captured.keys() & arrived.keys()) >= 6:
+                break
+    finally:
+        stop.set()
+        runner.join(10)
+        reader.close()
+        receiver.close()
+        asset.close()
+    both = sorted(captured.keys() & arrived.keys())
+    assert len(both) >= 6
+    assert all(arrived[pts] >= captured[pts] - 0.002 for pts in both), [(arrived[p], captured[p]) for p in both]
