@@ -84,9 +84,10 @@ def asset_rules(asset: str) -> list[Rule]:
     return [Rule(Access.WRITE, t) for t in writes] + [Rule(Access.READ, t) for t in _commands(asset)]
 
 
-SOLE_PRODUCERS = {Filters.LOCALIZED: "localization"}
+SOLE_PRODUCERS = {Filters.LOCALIZED: "localization", Filters.RECORDINGS: "ingest"}
 """Products only one service account may publish (the service name is its user name): localized objects
-become stored objects, alerts and CoT, so no other account can forge them."""
+become stored objects, alerts and CoT, and recorded segments are what clips are cut from, so no other account
+can forge them."""
 
 
 def service_rules(service: str) -> list[Rule]:

@@ -276,6 +276,33 @@ class LiveConfig(_Strict):
     max_viewers: int = Field(default=16, ge=1, le=256, title="Most viewers at once")
 
 
+class RecordingConfig(_Strict):
+    """Recording of a camera whose source is H.264 (``mpegts_udp``), where ingest has a recordings folder."""
+
+    enabled: bool = Field(default=True, title="Record this camera (where ingest has a recordings folder)")
+    segment_s: float = Field(default=10.0, ge=1, le=600, title="Cut a segment at the first keyframe past this (s)")
+    keep_days: float = Field(default=7.0, gt=0, le=3650, title="Keep segments this long (days)")
+    event_keep_days: float = Field(
+        default=30.0, gt=0, le=3650, title="Keep segments an object event overlaps this long (days)"
+    )
+    event_margin_s: float = Field(
+        default=30.0, ge=0, le=3600, title="Hold this long before an event's first and after its last sighting (s)"
+    )
+    disk_share: float = Field(default=0.2, gt=0, le=1, title="Most of the disk this camera's segments may take")
+    min_free_share: float = Field(
+        default=0.05, ge=0, lt=1, title="Stop recording (disk low) while the disk's free share is below this"
+    )
+    queue_units: int = Field(
+        default=1000, ge=10, le=100_000, title="Units waiting for the disk before recording drops (a slow disk)"
+    )
+
+    @model_validator(mode="after")
+    def _check(self) -> Self:
+        if self.event_keep_days < self.keep_days:
+            raise ValueError("event_keep_days must be >= keep_days")
+        return self
+
+
 class CameraConfig(_Strict):
     """One camera of an asset."""
 
@@ -295,6 +322,7 @@ class CameraConfig(_Strict):
     zoom: ZoomConfig = Field(default_factory=ZoomConfig, title="Zoom")
     gimbal: GimbalControl | None = Field(default=None, title="Controllable gimbal (None: cannot be pointed)")
     live: LiveConfig = Field(default_factory=LiveConfig, title="Live video")
+    recording: RecordingConfig = Field(default_factory=RecordingConfig, title="Recording")
 
     @model_validator(mode="after")
     def _check(self) -> Self:

@@ -36,6 +36,9 @@ class IngestSettings(PlatformSettings):
     whep_token: SecretStr | None = Field(default=None, title="Bearer token WHEP requests must carry (None: open)")
     ice_servers: list[str] = Field(default_factory=list, title="STUN/TURN URLs for WebRTC (none on a LAN)")
     encoder_threads: int = Field(default=1, ge=1, le=16, title="Threads of each live encoder")
+    recordings_dir: Path | None = Field(
+        default=None, title="Folder the H.264 cameras are recorded into (None: nothing is recorded)"
+    )
     status_interval_s: float = Field(
         default=5.0, gt=0, le=3600, title="Publish every asset's status at least this often"
     )

@@ -12,6 +12,7 @@ from services.ingest.analysis import AnalysisPublisher, Captured
 from services.ingest.assets import CameraConfig
 from services.ingest.camera import CameraWorker, RetryPolicy, StreamStatus
 from services.ingest.live import LiveEncoder
+from services.ingest.recorder.recorder import CameraRecorder
 from services.ingest.sources import Grab, VideoSource
 from services.ingest.zoom import apply_digital_zoom, principal_point
 from shared.contracts.assets import CameraInfo
@@ -58,8 +59,11 @@ class CameraPipeline:
         on_capture: OnCapture | None = None,
         on_change: Callable[[], None] | None = None,
         nominal_size: tuple[int, int] | None = None,
+        recorder: CameraRecorder | None = None,
     ) -> None:
         self.asset = asset
+        self.recorder = recorder
+        """Records the source's own units (it taps the source; the frames here are not re-encoded)."""
         self.nominal_size = nominal_size
         """Image size before the first frame (the calibration's); the status says 1x1 when unknown."""
         self.cfg = cfg
@@ -126,6 +130,8 @@ class CameraPipeline:
             self.publisher.start()
         if self.live is not None:
             self.live.start()
+        if self.recorder is not None:
+            self.recorder.start()
         self.worker.start()
 
     def stop(self) -> None:
@@ -135,6 +141,8 @@ class CameraPipeline:
             self.publisher.stop()
         if self.live is not None:
             self.live.stop()
+        if self.recorder is not None:
+            self.recorder.stop()
 
     def status(self) -> StreamStatus:
         """The stream state now."""
@@ -144,6 +152,7 @@ class CameraPipeline:
         """The camera as the asset status reports it."""
         st = self.status()
         width, height = self.size or self.nominal_size or (1, 1)
+        recording, recording_detail = self.recorder.state if self.recorder is not None else (None, None)
         return CameraInfo(
             camera=self.cfg.name,
             modality=self.cfg.modality,
@@ -153,4 +162,6 @@ class CameraPipeline:
             whep_url=self.whep_url,
             frames_dropped=self.publisher.dropped if self.publisher is not None else 0,
             detail=st.detail,
+            recording=recording,
+            recording_detail=recording_detail,
         )

@@ -41,6 +41,8 @@ from services.ingest.live import LiveEncoder
 from services.ingest.mavlink_out import AutopilotLink
 from services.ingest.pipeline import CameraPipeline
 from services.ingest.pointing import in_ellipsoid_heights
+from services.ingest.recorder.files import CameraFolder
+from services.ingest.recorder.recorder import CameraRecorder
 from services.ingest.sources import CaptureVideo, FileVideo, ImageFolder, PushedFrames, VideoSource
 from services.ingest.status import AssetReporter
 from services.ingest.telemetry_sources import FileTelemetry, UdpTelemetry, fixed_pose, fixed_sample
@@ -50,7 +52,9 @@ from shared.bus import Bus, BusSettings, Delivery
 from shared.contracts import topics
 from shared.contracts.assets import AssetStatus
 from shared.contracts.commands import CommandAck
+from shared.contracts.events import ObjectEvent
 from shared.contracts.frames import FrameHeader
+from shared.contracts.recordings import RecordingSegment
 from shared.contracts.telemetry import Telemetry
 from shared.contracts.topics import CommandKind
 from shared.geometry.camera import Intrinsics
@@ -100,6 +104,7 @@ class IngestService:
         self.assets: dict[str, AssetRuntime] = {}
         self.encoders: dict[tuple[str, str], LiveEncoder] = {}
         self.targets: dict[tuple[str, str], CameraTarget] = {}
+        self.recorders: dict[tuple[str, str], CameraRecorder] = {}
         for cfg in loaded.config.assets:
             self.assets[cfg.name] = self._build_asset(cfg)
         token = settings.whep_token.get_secret_value() if settings.whep_token is not None else None
@@ -111,6 +116,7 @@ class IngestService:
             cors_origins=tuple(settings.cors_origins),
             token=token,
             ice_servers=tuple(settings.ice_servers),
+            recordings=settings.recordings_dir,
         )
         self.commands = CommandHandler(SERVICE, self.targets, self._publish_ack)
         self._stop = threading.Event()
@@ -219,7 +225,23 @@ class IngestService:
             on_capture=functools.partial(self._on_capture, rt) if rt.files is not None else None,
             on_change=functools.partial(self._publish_status, rt),
             nominal_size=(calibration.width, calibration.height) if calibration is not None else None,
+            recorder=self.recorders.get(key),
         )
+
+    def _recorder(self, rt: AssetRuntime, camera: CameraConfig) -> CameraRecorder | None:
+        """The camera's recorder, where ingest records and the source is H.264 (remuxed, never re-encoded)."""
+        root = self.settings.recordings_dir
+        if root is None or not camera.recording.enabled or not isinstance(camera.source, MpegTsUdpSource):
+            return None
+        recorder = CameraRecorder(
+            CameraFolder(root, rt.cfg.name, camera.name),
+            camera.recording,
+            announce=functools.partial(self._publish_segment, rt),
+            url_for=self._segment_url,
+            on_change=functools.partial(self._publish_status, rt),
+        )
+        self.recorders[(rt.cfg.name, camera.name)] = recorder
+        return recorder
 
     def _source(self, rt: AssetRuntime, camera: CameraConfig) -> VideoSource:
         if isinstance(camera.source, MpegTsUdpSource):
@@ -227,7 +249,8 @@ class IngestService:
             if isinstance(rt.cfg.telemetry, StreamKlvTelemetry):
                 on_telemetry = functools.partial(self._on_stream_telemetry, rt)
             grey = camera.modality == "thermal"
-            return TsUdpVideo(camera.source, rt.cfg.name, grey=grey, on_telemetry=on_telemetry)
+            tap = self._recorder(rt, camera)
+            return TsUdpVideo(camera.source, rt.cfg.name, grey=grey, on_telemetry=on_telemetry, tap=tap)
         return make_source(self.loaded, camera)
 
     # --- bus callbacks ------------------------------------------------------------------------
@@ -240,6 +263,21 @@ class IngestService:
     def _on_telemetry(self, poses: PoseBuffer, delivery: Delivery) -> None:
         if isinstance(delivery.message, Telemetry):
             poses.add(delivery.message)
+
+    def _on_object_event(self, delivery: Delivery) -> None:
+        """An object event holds its camera's recording around what it saw (the event retention)."""
+        event = delivery.message
+        if isinstance(event, ObjectEvent):
+            recorder = self.recorders.get((event.asset, event.camera))
+            if recorder is not None:
+                recorder.holds.hold(event.first_seen, event.last_seen)
+
+    def _segment_url(self, relative: str) -> str:
+        return self.whep.recording_url(relative)
+
+    def _publish_segment(self, rt: AssetRuntime, segment: RecordingSegment) -> None:
+        if rt.bus is not None:
+            rt.bus.publish(topics.recordings(segment.asset, segment.camera), segment)
 
     def _on_sim_frame(self, source: PushedFrames, delivery: Delivery) -> None:
         if isinstance(delivery.message, FrameHeader) and isinstance(delivery.data, bytes):
@@ -304,6 +342,8 @@ class IngestService:
                     pipeline.whep_url = self.whep.url_for(asset, camera)
         self.bus.subscribe(topics.Filters.commands(CommandKind.ZOOM), self.commands.handle)
         self.bus.subscribe(topics.Filters.commands(CommandKind.POINT), self.commands.handle)
+        if self.recorders:
+            self.bus.subscribe(topics.Filters.OBJECT_EVENTS, self._on_object_event)
         self.bus.start()
         for rt in self.assets.values():
             if rt.bus is not None:

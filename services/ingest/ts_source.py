@@ -14,6 +14,7 @@ from __future__ import annotations
 import logging
 from collections.abc import Callable, Iterator
 from datetime import UTC, datetime
+from typing import Protocol
 
 import av
 
@@ -30,6 +31,19 @@ from shared.protocols.klv_telemetry import KlvTelemetryDecoder
 logger = logging.getLogger(__name__)
 
 OnTelemetry = Callable[[Telemetry], None]
+
+
+class UnitTap(Protocol):
+    """Who also takes every unit as received (the camera's recorder); both calls must return at once."""
+
+    def offer_video(self, data: bytes, pts: int, dts: int | None, keyframe: bool, stamp: datetime | None) -> None:
+        """An access unit, whether it starts a stream, and its capture time (None while unknown)."""
+        ...
+
+    def offer_klv(self, data: bytes, pts: int) -> None:
+        """A KLV unit."""
+        ...
+
 CUT_BYTES = 200 * 1024 - 2048
 """FFmpeg's demuxer hands on a PES of unknown length (a video frame over 64 KiB) in pieces of at most 200 KiB,
 the rest without a PTS; a unit this large is held until its rest, if any, came."""
@@ -57,16 +71,31 @@ def whole_units(units: Iterator[VideoUnit | KlvUnit]) -> Iterator[VideoUnit | Kl
         yield held
 
 
+def _dts(unit: VideoUnit) -> int | None:
+    """The unit's DTS on its unwrapped PTS timeline (the PES's DTS - PTS added to the unwrapped PTS)."""
+    packet = unit.packet
+    if unit.pts is None or packet.dts is None or packet.pts is None:
+        return None
+    return unit.pts + packet.dts - packet.pts
+
+
 class TsUdpVideo:
     """Frames of a transport stream received on a UDP port (one reader per open; reopened after a loss)."""
 
     def __init__(
-        self, cfg: MpegTsUdpSource, asset: str, *, grey: bool = False, on_telemetry: OnTelemetry | None = None
+        self,
+        cfg: MpegTsUdpSource,
+        asset: str,
+        *,
+        grey: bool = False,
+        on_telemetry: OnTelemetry | None = None,
+        tap: UnitTap | None = None,
     ) -> None:
         self.cfg = cfg
         self.asset = asset
         self.grey = grey
         self.on_telemetry = on_telemetry
+        self.tap = tap
         where = f"{cfg.group}@{cfg.host}" if cfg.group else cfg.host
         self.description = f"mpegts_udp {where}:{cfg.port}"
         self.telemetry = KlvTelemetryDecoder(asset)
@@ -109,8 +138,14 @@ class TsUdpVideo:
             unit = self._next()
             if isinstance(unit, KlvUnit):
                 self._on_klv(unit)
+                if self.tap is not None and unit.pts is not None:
+                    self.tap.offer_klv(unit.data, unit.pts)
                 continue
-            grab = self._decode(unit)
+            data = bytes(unit.packet)
+            keyframe = starts_stream(data)
+            if self.tap is not None and unit.pts is not None:
+                self.tap.offer_video(data, unit.pts, _dts(unit), keyframe, self._stamp(unit.pts))
+            grab = self._decode(unit, data, keyframe)
             if grab is not None:
                 return grab
 
@@ -138,10 +173,9 @@ class TsUdpVideo:
             logger.warning("%s KLV: %s", self.asset, problem)
         self._problems = len(problems)
 
-    def _decode(self, unit: VideoUnit) -> Grab | None:
-        data = bytes(unit.packet)
+    def _decode(self, unit: VideoUnit, data: bytes, keyframe: bool) -> Grab | None:
         if not self._started:
-            if not starts_stream(data):
+            if not keyframe:
                 return None  # a receiver that joins mid-stream waits for a keyframe
             self._started = True
         try:
@@ -158,7 +192,7 @@ class TsUdpVideo:
         packet = None
         if self._decoder.browser_safe():
             packet = unit.packet
-            packet.is_keyframe = starts_stream(data)
+            packet.is_keyframe = keyframe
             self.relayable += 1
         return Grab(image, stamp, packet)
 

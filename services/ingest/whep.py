@@ -1,5 +1,8 @@
 """The WHEP endpoints (one per camera) for the workstation's live video, served with aiohttp and aiortc.
 
+``GET /recordings/{asset}/{camera}/{day}/{segment}.ts`` serves a recorded segment (same token) to the back
+end, which cuts clips from them (docs/recording.md).
+
 ``POST /whep/{asset}/{camera}`` with an SDP offer (``application/sdp``) answers 201 with the SDP answer and a
 ``Location`` naming the session; ``DELETE`` on that location ends it. ICE is not trickled (the answer holds
 every candidate; PATCH is refused with 405). CORS answers the configured web UI origins. No STUN server is
@@ -14,11 +17,13 @@ import secrets
 import threading
 from collections.abc import Awaitable, Callable
 from dataclasses import dataclass
+from pathlib import Path
 
 from aiohttp import web
 from aiortc import RTCConfiguration, RTCIceServer, RTCPeerConnection, RTCRtpSender, RTCSessionDescription
 
 from services.ingest.live import LiveEncoder, PacketTrack
+from services.ingest.recorder.files import resolve
 
 logger = logging.getLogger(__name__)
 
@@ -48,8 +53,10 @@ class WhepServer:
         cors_origins: tuple[str, ...] = (),
         token: str | None = None,
         ice_servers: tuple[str, ...] = (),
+        recordings: Path | None = None,
     ) -> None:
         self.encoders = encoders
+        self.recordings = recordings
         self.host = host
         self.port = port
         self.public_url = public_url
@@ -95,6 +102,10 @@ class WhepServer:
         """The WHEP endpoint URL of one camera."""
         return f"{self.base_url}/whep/{asset}/{camera}"
 
+    def recording_url(self, relative: str) -> str:
+        """Where a recorded segment (its path under the recordings folder) is fetched."""
+        return f"{self.base_url}/recordings/{relative}"
+
     def viewers(self, asset: str, camera: str) -> int:
         """Open sessions of one camera."""
         return sum(1 for s in list(self.sessions.values()) if s.key == (asset, camera))
@@ -120,6 +131,7 @@ class WhepServer:
         app.router.add_delete("/whep/{asset}/{camera}/{session}", self._delete)
         app.router.add_route("PATCH", "/whep/{asset}/{camera}/{session}", self._patch)
         app.router.add_get("/healthz", self._health)
+        app.router.add_get("/recordings/{relative:.+}", self._segment)
         self._runner = web.AppRunner(app, access_log=None)
         await self._runner.setup()
         site = web.TCPSite(self._runner, self.host, self.port)
@@ -165,6 +177,14 @@ class WhepServer:
 
     async def _health(self, _request: web.Request) -> web.Response:
         return web.json_response({"cameras": len(self.encoders), "sessions": len(self.sessions)})
+
+    async def _segment(self, request: web.Request) -> web.StreamResponse:
+        if not self._authorized(request):
+            return web.Response(status=401, headers={"WWW-Authenticate": "Bearer"}, text="bearer token required\n")
+        path = resolve(self.recordings, request.match_info["relative"]) if self.recordings is not None else None
+        if path is None:
+            return web.Response(status=404, text="no such recorded segment\n")
+        return web.FileResponse(path, headers={"Content-Type": "video/mp2t"})
 
     async def _patch(self, _request: web.Request) -> web.Response:
         return web.Response(status=405, headers={"Allow": "DELETE"}, text="trickle ICE is not supported\n")

@@ -7,6 +7,7 @@ from enum import StrEnum
 from pydantic import AwareDatetime, Field
 
 from shared.contracts.base import Message, Model, Name
+from shared.contracts.recordings import RecordingState
 
 
 class Availability(StrEnum):
@@ -68,6 +69,8 @@ class CameraInfo(Model):
     whep_url: str | None = Field(default=None, max_length=500, title="WHEP endpoint for live video")
     frames_dropped: int = Field(default=0, ge=0, title="Frames dropped by back-pressure so far")
     detail: str | None = Field(default=None, max_length=500, title="Last stream error, if any")
+    recording: RecordingState | None = Field(default=None, title="What its recorder does (None: not recorded)")
+    recording_detail: str | None = Field(default=None, max_length=500, title="Why it is not recording, if it is not")
 
 
 class AssetStatus(Message):

@@ -37,6 +37,7 @@ from shared.contracts.common import (
     VelocityNED,
 )
 from shared.contracts.deadletter import DeadLetter
+from shared.contracts.recordings import RecordingSegment, RecordingState, SegmentChange
 from shared.contracts.detections import Detection, Detections
 from shared.contracts.events import (
     Alert,
@@ -105,7 +106,11 @@ EXAMPLES: dict[TopicKind, Message] = {
         asset=ASSET,
         kind=AssetKind.UAV,
         state=Availability.ONLINE,
-        cameras=[CameraInfo(camera=CAMERA, width=1280, height=720, stream=StreamState.OK)],
+        cameras=[
+            CameraInfo(
+                camera=CAMERA, width=1280, height=720, stream=StreamState.OK, recording=RecordingState.RECORDING
+            )
+        ],
         last_telemetry=T0,
     ),
     TopicKind.TELEMETRY: Telemetry(
@@ -259,6 +264,19 @@ EXAMPLES: dict[TopicKind, Message] = {
         reason="not an INUS frame message (bad magic)",
         payload_size=5,
         payload_head_b64="aGVsbG8=",
+    ),
+    TopicKind.RECORDINGS: RecordingSegment(
+        **_ids("recording"),
+        asset=ASSET,
+        camera=CAMERA,
+        change=SegmentChange.CLOSED,
+        path="uav1/rgb/20260601/20260601T120000000Z-20260601T120010000Z.ts",
+        start=T0,
+        end=datetime(2026, 6, 1, 12, 0, 10, tzinfo=UTC),
+        frames=300,
+        klv_units=300,
+        bytes=3_145_728,
+        url="http://127.0.0.1:8889/recordings/uav1/rgb/20260601/20260601T120000000Z-20260601T120010000Z.ts",
     ),
 }
 

@@ -22,6 +22,7 @@ from shared.contracts.detections import Detections
 from shared.contracts.events import Alert, ObjectEvent
 from shared.contracts.frames import FrameHeader
 from shared.contracts.localization import LocalizedObject
+from shared.contracts.recordings import RecordingSegment
 from shared.contracts.telemetry import Telemetry
 from shared.contracts.topics import CommandKind, TopicKind
 from shared.contracts.tracks import TrackUpdate
@@ -167,6 +168,14 @@ TOPICS: dict[TopicKind, TopicSpec] = {
             False,
             False,
             "Messages a service refused, with the reason and the first bytes of the payload.",
+        ),
+        TopicSpec(
+            TopicKind.RECORDINGS,
+            RecordingSegment,
+            1,
+            False,
+            False,
+            "A camera's recorded MPEG-TS segment (H.264 and KLV as received), closed or removed by retention.",
         ),
     )
 }

@@ -53,6 +53,7 @@ class TopicKind(StrEnum):
     OBJECT_EVENTS = "object_events"
     ALERTS = "alerts"
     DEAD_LETTER = "dead_letter"
+    RECORDINGS = "recordings"
 
 
 def check_name(value: str, what: str = "name") -> str:
@@ -107,6 +108,7 @@ TREE: dict[TopicKind, str] = {
     TopicKind.OBJECT_EVENTS: "events/{asset}/{camera}",
     TopicKind.ALERTS: "alerts/{service}",
     TopicKind.DEAD_LETTER: "deadletter/{service}",
+    TopicKind.RECORDINGS: "assets/{asset}/cameras/{camera}/recordings",
 }
 """The tree under ``inus/v1``, declared once: each kind's levels, literal or ``{named}``. The builders, the
 filters, the parser and the registry's patterns (hence ACLs, schemas and docs) are all derived from it.
@@ -273,6 +275,12 @@ def alerts(service: str) -> str:
 
 
 @_cached
+def recordings(asset: str, camera: str) -> str:
+    """Segments of one camera's recording, closed or removed."""
+    return topic(TopicKind.RECORDINGS, asset=asset, camera=camera)
+
+
+@_cached
 def dead_letter(service: str) -> str:
     """Messages a service refused, with the reason."""
     return topic(TopicKind.DEAD_LETTER, service=service)
@@ -309,6 +317,7 @@ class Filters:
     OBJECT_EVENTS = topic_filter(TopicKind.OBJECT_EVENTS)
     ALERTS = topic_filter(TopicKind.ALERTS)
     DEAD_LETTER = topic_filter(TopicKind.DEAD_LETTER)
+    RECORDINGS = topic_filter(TopicKind.RECORDINGS)
 
     @staticmethod
     def commands(kind: CommandKind | str) -> str:
