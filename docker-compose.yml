@@ -107,8 +107,10 @@ services:
       INUS_INGEST_WHEP_PUBLIC_URL: http://172.30.89.1:8889
       INUS_INGEST_WHEP_TOKEN: ${INUS_WHEP_TOKEN:?set INUS_WHEP_TOKEN in .env}
       INUS_INGEST_ASSETS_FILE: /etc/inus/assets.yaml
+      INUS_INGEST_RECORDINGS_DIR: /data/recordings
     volumes:
       - ${INUS_INGEST_ASSETS:-./services/ingest/assets.example.yaml}:/etc/inus/assets.yaml:ro
+      - recordings:/data/recordings  # the cameras' segments (docs/recording.md); the back end fetches them over WHEP's port
 
   detection:
     <<: *python-service
@@ -245,4 +247,5 @@ services:
 volumes:
   mongo-data:
   broker-data:
+  recordings:
   broker-secrets:

@@ -81,6 +81,10 @@ spec:
             - name: INUS_INGEST_WHEP_TOKEN
               valueFrom:
                 secretKeyRef: {name: inus-env, key: INUS_WHEP_TOKEN}
+            # The cameras' recorded segments (docs/recording.md), on the group's own volume; the back end fetches
+            # them through this group's Service (port whep), so no volume is shared between pods.
+            - name: INUS_INGEST_RECORDINGS_DIR
+              value: /data/recordings
           readinessProbe:
             exec:
               command: ["python", "-m", "services.stack.probe", "ingest"]
@@ -105,6 +109,7 @@ spec:
           volumeMounts:
             - {name: assets, mountPath: /etc/inus/assets, readOnly: true}
             - {name: tmp, mountPath: /tmp}
+            - {name: recordings, mountPath: /data/recordings}
       volumes:
         # The asset files and, under calibration/, the calibration files they name by relative path.
         - name: assets
@@ -120,6 +125,9 @@ spec:
                     - {key: mast1-thermal.json, path: calibration/mast1-thermal.json}
         - name: tmp
           emptyDir: {}
+        - name: recordings
+          persistentVolumeClaim:
+            claimName: ingest-air-recordings
 ---
 apiVersion: v1
 kind: Service
@@ -199,6 +207,10 @@ spec:
             - name: INUS_INGEST_WHEP_TOKEN
               valueFrom:
                 secretKeyRef: {name: inus-env, key: INUS_WHEP_TOKEN}
+            # The cameras' recorded segments (docs/recording.md), on the group's own volume; the back end fetches
+            # them through this group's Service (port whep), so no volume is shared between pods.
+            - name: INUS_INGEST_RECORDINGS_DIR
+              value: /data/recordings
           readinessProbe:
             exec:
               command: ["python", "-m", "services.stack.probe", "ingest"]
@@ -223,6 +235,7 @@ spec:
           volumeMounts:
             - {name: assets, mountPath: /etc/inus/assets, readOnly: true}
             - {name: tmp, mountPath: /tmp}
+            - {name: recordings, mountPath: /data/recordings}
       volumes:
         # The asset files and, under calibration/, the calibration files they name by relative path.
         - name: assets
@@ -238,3 +251,34 @@ spec:
                     - {key: mast1-thermal.json, path: calibration/mast1-thermal.json}
         - name: tmp
           emptyDir: {}
+        - name: recordings
+          persistentVolumeClaim:
+            claimName: ingest-mast-recordings
+---
+# The recorded segments of group air: retention keeps each camera within its disk share of this volume.
+apiVersion: v1
+kind: PersistentVolumeClaim
+metadata:
+  name: ingest-air-recordings
+  labels:
+    app.kubernetes.io/name: ingest
+    inus.io/asset-group: air
+spec:
+  accessModes: [ReadWriteOnce]
+  resources:
+    requests:
+      storage: 200Gi
+---
+# The recorded segments of group mast: retention keeps each camera within its disk share of this volume.
+apiVersion: v1
+kind: PersistentVolumeClaim
+metadata:
+  name: ingest-mast-recordings
+  labels:
+    app.kubernetes.io/name: ingest
+    inus.io/asset-group: mast
+spec:
+  accessModes: [ReadWriteOnce]
+  resources:
+    requests:
+      storage: 200Gi

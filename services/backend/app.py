@@ -16,6 +16,7 @@ from services.backend.api.objects.routes import api as objects_api
 from services.backend.api.objects.routes import snapshots_api
 from services.backend.api.obstacles.routes import api as obstacles_api
 from services.backend.api.overlays.routes import api as overlays_api
+from services.backend.api.recordings.routes import api as recordings_api
 from services.backend.api.stream.routes import api as stream_api
 from services.backend.api.system.routes import api as system_api
 from services.backend.api.system.routes import web as web_api
@@ -38,6 +39,7 @@ APIS: tuple[Api, ...] = (
     obstacles_api,
     commands_api,
     objects_api,
+    recordings_api,
     snapshots_api,
     zones_api,
     alerts_api,

@@ -32,6 +32,7 @@ DEFAULT_RETENTION_S: dict[str, int] = {
     "snapshots": 30 * DAY_S,
     "alerts": 365 * DAY_S,
     "alert_log": 365 * DAY_S,
+    "clip_log": 365 * DAY_S,
 }
 
 
@@ -64,6 +65,10 @@ class BackendSettings(PlatformSettings):
         title="Seconds each collection keeps a document, from its own time; 0 keeps forever; unnamed: default",
     )
     retention_interval_s: float = Field(default=300.0, gt=0, title="How often expired documents are deleted (s)")
+    clip_max_s: float = Field(default=600.0, gt=0, le=86_400, title="Longest clip one request may ask for (s)")
+    clip_fetch_timeout_s: float = Field(
+        default=15.0, gt=0, le=600, title="How long fetching one recorded segment from ingest may take (s)"
+    )
     command_timeout_s: float = Field(default=10.0, gt=0, le=3600, title="A command without acknowledgement times out")
     ingest_batch_max: int = Field(default=1000, ge=1, le=20_000, title="Most messages written in one batch")
     ingest_batch_wait_ms: float = Field(default=5.0, ge=0, le=1000, title="How long a batch waits to fill (ms)")

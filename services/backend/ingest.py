@@ -23,6 +23,7 @@ from services.backend.store import (
     fixes,
     object_events,
     obstacles,
+    recordings,
     service_status,
     snapshots,
     tracks,
@@ -50,6 +51,7 @@ SUBSCRIBED = (
     Filters.COMMAND_ACKS,
     Filters.OBSTACLES,
     Filters.DEAD_LETTER,
+    Filters.RECORDINGS,
 )
 """Every topic except raw frames and LiDAR scans (and the commands, events and alerts the back end itself sends)."""
 ALERT_SERVICE = "backend"
@@ -96,6 +98,7 @@ class Ingest:
             TopicKind.COMMAND_ACK: commands.ack_writes,
             TopicKind.OBSTACLES: obstacles.report_writes,
             TopicKind.DEAD_LETTER: self._dead_letter,
+            TopicKind.RECORDINGS: recordings.segment_writes,
         }
 
     def _telemetry(self, message: Any, now: datetime) -> Writes:

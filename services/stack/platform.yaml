@@ -112,6 +112,10 @@ services:
         compose: /etc/inus/assets.yaml
         k8s: "/etc/inus/assets/{group}.yaml"
       INUS_INGEST_INSTANCE: {k8s: "{group}", why: "one ingest per asset group; Compose and the stack run one"}
+      INUS_INGEST_RECORDINGS_DIR:
+        stack: "{run_dir}/recordings"
+        compose: /data/recordings
+        k8s: /data/recordings
 
   detection:
     account: detection

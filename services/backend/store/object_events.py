@@ -8,7 +8,7 @@ from typing import Any
 from pymongo import UpdateOne
 
 from services.backend.store.database import Db
-from services.backend.store.keys import sort_key
+from services.backend.store.keys import sort_key, time_prefix
 from services.backend.store.query import Window, at_least, one_of, page
 from services.backend.store.writes import Writes
 from shared.contracts.events import ObjectEvent
@@ -68,3 +68,11 @@ def newest_of_track(db: Db, *, object_id: str) -> dict[str, Any] | None:
     """The most recently seen event of a track id."""
     found = list(db[OBJECT_EVENTS].find({"object_id": str(object_id)}).sort("lk", -1).limit(1))
     return found[0] if found else None
+
+
+def seen_by(db: Db, *, asset: str, camera: str, start: datetime, end: datetime, limit: int = 5000) -> list[ObjectEvent]:
+    """The events of a camera's objects seen in ``[start, end)`` (last seen from ``start`` on, first before ``end``)."""
+    where = {"asset": asset, "camera": camera, "lk": {"$gte": time_prefix(start)}}
+    docs = db[OBJECT_EVENTS].find(where).sort("lk", 1).limit(limit)
+    events = [to_event(doc) for doc in docs]
+    return [e for e in events if e.first_seen < end]

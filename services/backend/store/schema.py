@@ -61,6 +61,8 @@ SPECS: tuple[CollectionSpec, ...] = (
     CollectionSpec("zones", (_ix("created_key"),), retention_key=None),
     CollectionSpec("zone_log", (_ix("seq"), _ix("zone_id", "seq")), retention_key=None),
     CollectionSpec("overlays", (_ix("created_key"),), retention_key=None),
+    CollectionSpec("recordings", (_ix("cam", "sk"),), retention_key=None),  # rows leave when ingest removes files
+    CollectionSpec("clip_log", (_ix("sk"),)),
 )
 
 

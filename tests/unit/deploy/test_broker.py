@@ -203,6 +203,7 @@ def _example(kind: TopicKind, asset: str = "uav1") -> str:
         TopicKind.OBJECT_EVENTS: topics.object_events(asset, "cam0"),
         TopicKind.ALERTS: topics.alerts("detection"),
         TopicKind.DEAD_LETTER: topics.dead_letter("detection"),
+        TopicKind.RECORDINGS: topics.recordings(asset, "cam0"),
     }[kind]
 
 
@@ -268,6 +269,7 @@ READS = {
         TopicKind.COMMAND,
         TopicKind.SERVICE_AVAILABILITY,
         TopicKind.OBJECT_EVENTS,
+        TopicKind.RECORDINGS,
     },
     Role.BACKEND: set(TopicKind),
     Role.READONLY: set(TopicKind) - {TopicKind.FRAMES, TopicKind.LIDAR_SCANS},
@@ -411,3 +413,11 @@ def test_the_development_config_keeps_anonymous_services_and_adds_a_consumers_li
     assert "listener 11 127.0.0.1" in text and "listener 12 127.0.0.1" in text
     with pytest.raises(SystemExit):
         render_main(["--template", "production", *argv, "--consumers", str(tmp_path)])
+
+
+def test_only_the_ingest_account_announces_recorded_segments() -> None:
+    topic = topics.recordings("uav1", "rgb")
+    for role, rules_for in RULES.items():
+        for user in ("ingest", "detection", "localization", "uav1", "backend", "events"):
+            writes = _allowed(rules_for(user), topic, Access.WRITE)
+            assert writes == (role is Role.SERVICE and user == "ingest"), (role, user)

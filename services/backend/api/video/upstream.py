@@ -1,4 +1,4 @@
-"""One HTTP exchange with an ingest WHEP endpoint: no redirects, no environment proxies, a timeout."""
+"""HTTP with ingest (a WHEP exchange, a recorded segment fetched): no redirects, no environment proxies, a timeout."""
 
 from __future__ import annotations
 
@@ -44,6 +44,29 @@ _KEPT = ("Location", "ETag", "Retry-After", "Allow")
 def _reply(status: int, body: bytes, headers: Message) -> Reply:
     kept = {name: value for name in _KEPT if (value := headers.get(name)) is not None}
     return Reply(status, body, headers.get_content_type() if headers.get("Content-Type") else None, kept)
+
+
+def fetch(url: str, *, token: str | None, timeout_s: float, max_bytes: int) -> Reply:
+    """GET ``url`` whole (a recorded segment, up to ``max_bytes``), whatever the status; raises Unreachable."""
+    headers = {"Authorization": f"Bearer {token}"} if token is not None else {}
+    request = urllib.request.Request(url, headers=headers, method="GET")
+    try:
+        with _OPENER.open(request, timeout=timeout_s) as response:
+            body = response.read(max_bytes + 1)
+            if len(body) > max_bytes:
+                raise Unreachable(f"more than {max_bytes} bytes")
+            return _reply(response.status, body, response.headers)
+    except urllib.error.HTTPError as exc:
+        with exc:
+            return _reply(exc.code, exc.read(MAX_REPLY_BYTES), exc.headers)
+    except TimeoutError as exc:
+        raise Unreachable(f"no answer within {timeout_s:g} s", timed_out=True) from exc
+    except urllib.error.URLError as exc:
+        if isinstance(exc.reason, TimeoutError):
+            raise Unreachable(f"no answer within {timeout_s:g} s", timed_out=True) from exc
+        raise Unreachable(str(exc.reason)) from exc
+    except (OSError, http.client.HTTPException) as exc:
+        raise Unreachable(str(exc) or type(exc).__name__) from exc
 
 
 def exchange(
