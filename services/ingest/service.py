@@ -41,6 +41,7 @@ from services.ingest.live import LiveEncoder
 from services.ingest.mavlink_out import AutopilotLink
 from services.ingest.pipeline import CameraPipeline
 from services.ingest.pointing import in_ellipsoid_heights
+from services.ingest.recorder.disk import DiskProbe, disk_space
 from services.ingest.recorder.files import CameraFolder
 from services.ingest.recorder.recorder import CameraRecorder
 from services.ingest.sources import CaptureVideo, FileVideo, ImageFolder, PushedFrames, VideoSource
@@ -96,8 +97,17 @@ def make_source(loaded: LoadedAssets, camera: CameraConfig) -> VideoSource:
 class IngestService:
     """Runs every configured asset until stopped."""
 
-    def __init__(self, settings: IngestSettings, bus_settings: BusSettings, loaded: LoadedAssets) -> None:
+    def __init__(
+        self,
+        settings: IngestSettings,
+        bus_settings: BusSettings,
+        loaded: LoadedAssets,
+        *,
+        disk_probe: DiskProbe = disk_space,
+    ) -> None:
         self.settings = settings
+        self.disk_probe = disk_probe
+        """How recorders learn the recordings disk's room (a test fills a disk through it)."""
         self.bus_settings = bus_settings
         self.loaded = loaded
         self.bus = Bus(bus_settings, service=SERVICE, instance=settings.instance)
@@ -239,6 +249,7 @@ class IngestService:
             announce=functools.partial(self._publish_segment, rt),
             url_for=self._segment_url,
             on_change=functools.partial(self._publish_status, rt),
+            probe=self.disk_probe,
         )
         self.recorders[(rt.cfg.name, camera.name)] = recorder
         return recorder

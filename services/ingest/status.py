@@ -60,9 +60,7 @@ class AssetReporter:
         key = status.model_dump_json(
             include={
                 "state": True,
-                "cameras": {
-                    "__all__": {"camera", "stream", "detail", "whep_url", "width", "height", "recording"}
-                },
+                "cameras": {"__all__": {"camera", "stream", "detail", "whep_url", "width", "height", "recording"}},
             }
         )
         now = time.monotonic()

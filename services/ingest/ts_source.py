@@ -44,6 +44,7 @@ class UnitTap(Protocol):
         """A KLV unit."""
         ...
 
+
 CUT_BYTES = 200 * 1024 - 2048
 """FFmpeg's demuxer hands on a PES of unknown length (a video frame over 64 KiB) in pieces of at most 200 KiB,
 the rest without a PTS; a unit this large is held until its rest, if any, came."""

@@ -107,9 +107,7 @@ EXAMPLES: dict[TopicKind, Message] = {
         kind=AssetKind.UAV,
         state=Availability.ONLINE,
         cameras=[
-            CameraInfo(
-                camera=CAMERA, width=1280, height=720, stream=StreamState.OK, recording=RecordingState.RECORDING
-            )
+            CameraInfo(camera=CAMERA, width=1280, height=720, stream=StreamState.OK, recording=RecordingState.RECORDING)
         ],
         last_telemetry=T0,
     ),

@@ -161,4 +161,3 @@ class Segmenter:
             logger.warning("%s/%s: segment %s lost: %s", self.folder.asset, self.folder.camera, current.part.name, exc)
             current.part.unlink(missing_ok=True)
             return None
-

@@ -97,10 +97,14 @@ def objects_geojson(events: list[ObjectEvent], start: datetime, end: datetime) -
             continue
         points = [p for p in event.trajectory if start <= p.time < end]
         coords = [[p.lon, p.lat] for p in points] or [[event.position.lon, event.position.lat]]
-        geometry = {"type": "LineString", "coordinates": coords} if len(coords) > 1 else {
-            "type": "Point",
-            "coordinates": coords[0],
-        }
+        geometry = (
+            {"type": "LineString", "coordinates": coords}
+            if len(coords) > 1
+            else {
+                "type": "Point",
+                "coordinates": coords[0],
+            }
+        )
         features.append(
             {
                 "type": "Feature",
