@@ -37,7 +37,6 @@ from shared.contracts.common import (
     VelocityNED,
 )
 from shared.contracts.deadletter import DeadLetter
-from shared.contracts.recordings import RecordingSegment, RecordingState, SegmentChange
 from shared.contracts.detections import Detection, Detections
 from shared.contracts.events import (
     Alert,
@@ -51,6 +50,7 @@ from shared.contracts.events import (
 )
 from shared.contracts.frames import FrameHeader, FrameRef, PoseQuality
 from shared.contracts.localization import FixSource, LocalizedObject, Uncertainty
+from shared.contracts.recordings import RecordingSegment, RecordingState, SegmentChange
 from shared.contracts.telemetry import Telemetry, TelemetrySource
 from shared.contracts.topics import CommandKind, TopicKind
 from shared.contracts.tracks import TrackerKind, TrackState, TrackUpdate
