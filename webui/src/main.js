@@ -45,6 +45,7 @@ async function main() {
   const toast = new Toast($("toast"));
   const report = new StatusReport(new StatusBar($("status-bar"), (key) => {
     if (key.startsWith("asset:")) showAsset(key.slice("asset:".length));
+    else if (key.startsWith("rec:")) showAsset(key.slice("rec:".length));
   }));
   const commands = new Commands(api, {
     onStatus: (level, text, detail) => report.command(level, text, detail),

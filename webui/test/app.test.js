@@ -3,7 +3,7 @@ import { test } from "node:test";
 import assert from "node:assert/strict";
 import { Commands, outcomeLevel } from "../src/app/commands.js";
 import { detectionItem, trackItem } from "../src/app/boxes.js";
-import { assetLine, lagLine, streamLine, StatusReport } from "../src/app/status.js";
+import { assetLine, lagLine, recordingLine, streamLine, StatusReport } from "../src/app/status.js";
 import { CameraControl } from "../src/app/camera.js";
 import { nextZoom, nearestZoom } from "../src/ui/topmenu.js";
 import { State } from "../src/core/state.js";
@@ -81,6 +81,29 @@ test("a viewer's command is refused before it is sent; a refused POST is reporte
   assert.deepEqual(messages, ["Your role cannot send commands", "Point refused: forbidden"]);
   assert.equal(outcomeLevel("done"), "ok");
   assert.equal(outcomeLevel("sent"), "info");
+});
+
+test("status lines: an asset's recording box is green while recording, amber paused, red on a low disk", () => {
+  const cameras = [
+    { camera: "rgb", recording: "recording" },
+    { camera: "ir", recording: "disk_low", recording_detail: "1.0% of the disk free" },
+    { camera: "zoom" },
+  ];
+  const a = { name: "uav1", status: { state: "online", cameras } };
+  assert.deepEqual(recordingLine(a), {
+    level: "alert",
+    text: "Rec uav1/ir: disk low",
+    title: "rgb: recording\nir: disk low (1.0% of the disk free)",
+  });
+  const one = { name: "mast1", status: { state: "online", cameras: [{ camera: "thermal", recording: "paused" }] } };
+  assert.deepEqual(recordingLine(one), { level: "warn", text: "Rec mast1: paused", title: "thermal: paused" });
+  assert.equal(recordingLine({ name: "cam", status: { state: "online", cameras: [{ camera: "c" }] } }), null);
+  const bar = { lines: new Map(), set(k, level, text) { this.lines.set(k, [level, text]); }, remove(k) { this.lines.delete(k); } };
+  const report = new StatusReport(bar);
+  report.asset(one);
+  assert.deepEqual(bar.lines.get("rec:mast1"), ["warn", "Rec mast1: paused"]);
+  report.asset({ ...one, status: { state: "online", cameras: [{ camera: "thermal" }] } });
+  assert.equal(bar.lines.has("rec:mast1"), false);
 });
 
 test("status lines: a stalled stream makes an online asset red; the stream's retry delay is shown", () => {

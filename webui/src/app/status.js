@@ -14,6 +14,25 @@ export function assetLine(a, now = Date.now()) {
   return { level: level === "alert" || stalled.length > 0 ? "alert" : level, text };
 }
 
+const RECORDING_WORDS = { recording: "recording", paused: "paused", disk_low: "disk low", error: "error" };
+const RECORDING_LEVEL = { recording: "ok", paused: "warn", disk_low: "alert", error: "alert" };
+const RECORDING_RANK = { recording: 0, paused: 1, error: 2, disk_low: 3 };
+
+/** Level, text and tooltip of an asset's recording box (null when none of its cameras is recorded): green while
+ * every recorded camera records, amber when one is paused, red when one stopped (disk low, error); the text names
+ * the worst camera, the tooltip every one with why. */
+export function recordingLine(a) {
+  const cameras = ((a.status && a.status.cameras) || []).filter((c) => c.recording);
+  if (!cameras.length) return null;
+  const worst = cameras.reduce((w, c) => (RECORDING_RANK[c.recording] > RECORDING_RANK[w.recording] ? c : w));
+  const word = RECORDING_WORDS[worst.recording] || worst.recording;
+  const text = cameras.length === 1 ? `Rec ${a.name}: ${word}` : `Rec ${a.name}/${worst.camera}: ${word}`;
+  const title = cameras
+    .map((c) => `${c.camera}: ${RECORDING_WORDS[c.recording] || c.recording}${c.recording_detail ? ` (${c.recording_detail})` : ""}`)
+    .join("\n");
+  return { level: RECORDING_LEVEL[worst.recording] || "info", text, title };
+}
+
 /** Level and text of the live stream's state ("open", "retrying" after `delayMs`, "closed", ...). */
 export function streamLine(s, delayMs) {
   const level = s === "open" ? "ok" : s === "closed" ? "info" : "alert";
@@ -52,6 +71,9 @@ export class StatusReport {
   asset(a) {
     const { level, text } = assetLine(a);
     this.bar.set(`asset:${a.name}`, level, text, (a.status && a.status.reason) || "");
+    const rec = recordingLine(a);
+    if (rec) this.bar.set(`rec:${a.name}`, rec.level, rec.text, rec.title);
+    else if (this.bar.remove) this.bar.remove(`rec:${a.name}`);
   }
 
   /** A track's state; a stopped track's box goes after TRACK_GONE_MS. */
