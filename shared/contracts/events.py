@@ -67,13 +67,15 @@ class ObjectEvent(Message):
 
 
 class AlertKind(StrEnum):
-    """What raised an alert (``stream_stalled``: a camera stream of an asset went stalled or failed)."""
+    """What raised an alert (``stream_stalled``: a camera stream of an asset went stalled or failed;
+    ``recording_stopped``: a camera's recording stopped, its disk low or a write failing)."""
 
     ZONE_ENTRY = "zone_entry"
     LOITERING = "loitering"
     SPEEDING = "speeding"
     ASSET_OFFLINE = "asset_offline"
     STREAM_STALLED = "stream_stalled"
+    RECORDING_STOPPED = "recording_stopped"
 
 
 class Severity(StrEnum):

@@ -12,14 +12,16 @@ from services.backend.lifecycle.presence import Presence
 from services.backend.lifecycle.ratelimit import RuleLimiter
 from services.backend.lifecycle.rules import ZoneRule, alert_id, evaluate
 from services.backend.lifecycle.state import EventState
-from shared.contracts.assets import AssetStatus, Availability, StreamState
+from shared.contracts.assets import AssetStatus, Availability, CameraInfo, StreamState
 from shared.contracts.events import Alert, AlertKind, EventPhase, ObjectEvent, Severity
 from shared.contracts.localization import FixSource, LocalizedObject
+from shared.contracts.recordings import RecordingState
 
 logger = logging.getLogger(__name__)
 
 Key = tuple[str, str, str]
 STOPPED = frozenset({StreamState.STALLED, StreamState.FAILED})
+NOT_RECORDING = frozenset({RecordingState.DISK_LOW, RecordingState.ERROR})
 
 
 @dataclass(frozen=True, slots=True)
@@ -71,6 +73,7 @@ class Lifecycle:
         self.active: dict[Key, EventState] = {}
         self.assets: dict[str, Availability] = {}
         self.streams: dict[tuple[str, str], StreamState] = {}
+        self.recordings: dict[tuple[str, str], RecordingState | None] = {}
         self._dirty: dict[str, EventState] = {}
         self._ended: list[ObjectEvent] = []
         self._alerts: list[Alert] = []
@@ -130,6 +133,10 @@ class Lifecycle:
                             asset=status.asset,
                         )
                     )
+                seen, recorded = key in self.recordings, self.recordings.get(key)
+                self.recordings[key] = camera.recording
+                if camera.recording in NOT_RECORDING and seen and recorded not in NOT_RECORDING:
+                    raised.append(_recording_stopped(status, camera))
             if before is Availability.ONLINE and status.state is Availability.OFFLINE:
                 reason = f": {status.reason}" if status.reason else ""
                 raised.append(
@@ -215,3 +222,17 @@ class Lifecycle:
                     state.best_dirty = state.best_dirty or event_id in outcome.best
             ends = [m for m in outcome.stored.values() if m.phase is EventPhase.END]
             self._ended = ends + self._ended
+
+
+def _recording_stopped(status: AssetStatus, camera: CameraInfo) -> Alert:
+    """The alert of a camera whose recording stopped (disk low, a write error); live video goes on."""
+    state = camera.recording.value.replace("_", " ") if camera.recording is not None else "stopped"
+    detail = f": {camera.recording_detail}" if camera.recording_detail else ""
+    return Alert(
+        id=alert_id(AlertKind.RECORDING_STOPPED, status.asset, camera.camera, status.id),
+        kind=AlertKind.RECORDING_STOPPED,
+        severity=Severity.WARNING,
+        message=f"recording of {status.asset}/{camera.camera} stopped ({state}){detail}"[:500],
+        raised_at=status.timestamp,
+        asset=status.asset,
+    )

@@ -11,6 +11,7 @@ from shared.contracts.assets import AssetKind, AssetStatus, Availability, Camera
 from shared.contracts.common import BBox, GeoPosition, ObjectClass, UtmPosition
 from shared.contracts.events import AlertKind, EventPhase, Severity
 from shared.contracts.localization import FixSource, LocalizedObject, Uncertainty
+from shared.contracts.recordings import RecordingState
 
 T0 = datetime(2026, 3, 1, 10, 0, 0, tzinfo=UTC)
 LAT0, LON0 = 37.9400, 23.6400
@@ -183,6 +184,24 @@ def test_a_stream_that_stalls_raises_one_alert() -> None:
     alerts = life.take().alerts
     assert [a.kind for a in alerts] == [AlertKind.STREAM_STALLED]
     assert alerts[0].message == "stream uav1/rgb stalled: no frame for 5 s"
+
+
+def test_a_recording_that_stops_on_a_low_disk_raises_one_alert() -> None:
+    life, _ = lifecycle()
+
+    def status(recording: RecordingState | None, detail: str | None = None) -> AssetStatus:
+        camera = CameraInfo(
+            camera="rgb", width=640, height=480, stream=StreamState.OK, recording=recording, recording_detail=detail
+        )
+        return AssetStatus(asset="uav1", kind=AssetKind.UAV, state=Availability.ONLINE, cameras=[camera])
+
+    life.asset_status(status(RecordingState.DISK_LOW, "1% free"))
+    assert not life.take().alerts  # the first status seen: no transition
+    for state in (RecordingState.RECORDING, RecordingState.PAUSED, RecordingState.DISK_LOW, RecordingState.ERROR):
+        life.asset_status(status(state, "1.0% of the disk free" if state is RecordingState.DISK_LOW else None))
+    alerts = life.take().alerts
+    assert [a.kind for a in alerts] == [AlertKind.RECORDING_STOPPED]
+    assert alerts[0].message == "recording of uav1/rgb stopped (disk low): 1.0% of the disk free"
 
 
 def test_polygon_with_hole_and_ring_validation() -> None:
