@@ -4,6 +4,8 @@
 # aligns and publishes their frames, telemetry and status, and relays their H.264 to the workstation as it is.
 # The simulator still answers zoom and point commands itself (commands: asset). Ports: services/stack/platform.yaml;
 # every interface, as Compose's simulated assets send from their network to host-networked ingest.
+# Both cameras are recorded (H.264 remuxed with its KLV, `recording:` defaults) into INUS_INGEST_RECORDINGS_DIR, which
+# the stack sets to its run folder's recordings/ (docs/recording.md).
 version: 1
 assets:
   - name: uav1

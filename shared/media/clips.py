@@ -116,7 +116,8 @@ def write_clip(
             pts = START_PTS + round((timed.t - origin).total_seconds() * CLOCK_RATE)
             unit = timed.unit
             if isinstance(unit, VideoUnit):
-                delta = unit.packet.dts - unit.packet.pts if unit.packet.dts is not None and unit.packet.pts else -1
+                packet = unit.packet
+                delta = packet.dts - packet.pts if packet.dts is not None and packet.pts is not None else -1
                 remuxer.video(bytes(unit.packet), pts, pts + delta, keyframe=timed.keyframe)
             elif isinstance(remuxer, TsRemuxer):
                 remuxer.klv(unit.data, pts)

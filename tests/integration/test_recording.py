@@ -10,6 +10,7 @@ import io
 import json
 import socket
 import threading
+import urllib.error
 import urllib.parse
 import urllib.request
 import uuid
@@ -160,6 +161,14 @@ def test_a_recorded_camera_is_indexed_and_exported_with_its_klv(
             assert wait_until(lambda: len(indexed()) >= 2, timeout=30), "no two segments indexed"
             assert service.recorders[("uav1", "rgb")].state[0] is RecordingState.RECORDING
         items = indexed()
+        served = service.whep.recording_url(service.recorders[("uav1", "rgb")].segments[0].relative)
+        with pytest.raises(urllib.error.HTTPError) as refused:
+            urllib.request.urlopen(served, timeout=10)
+        assert refused.value.code == 401  # ingest serves segments to the token holder (the back end) only
+        wrong = urllib.request.Request(served.replace(".ts", ".tsx"), headers={"Authorization": f"Bearer {TOKEN}"})
+        with pytest.raises(urllib.error.HTTPError) as unknown:
+            urllib.request.urlopen(wrong, timeout=10)
+        assert unknown.value.code == 404
         start = datetime.fromisoformat(str(items[0]["start"])) + timedelta(seconds=0.5)
         end = datetime.fromisoformat(str(items[1]["end"])) - timedelta(seconds=0.5)
         status, clip, headers = get(
@@ -190,9 +199,10 @@ def test_a_recorded_camera_is_indexed_and_exported_with_its_klv(
         service.stop()
 
 
-def test_a_disk_below_its_floor_stops_recording_and_live_frames_go_on(
-    mqtt_dev_broker: DevBroker, tmp_path: Path
+def test_a_disk_below_its_floor_stops_recording_with_an_alert_and_live_frames_go_on(
+    mqtt_dev_broker: DevBroker, backend: tuple[str, str], tmp_path: Path
 ) -> None:
+    base, token = backend
     port = free_udp_port()
     watcher = Watcher(mqtt_dev_broker.url).watch("uav1", "rgb")
     service = ingest(mqtt_dev_broker, tmp_path, port, free=0.01)
@@ -206,6 +216,12 @@ def test_a_disk_below_its_floor_stops_recording_and_live_frames_go_on(
             assert wait_until(lambda: reported() is RecordingState.DISK_LOW, timeout=20)
             before = len(watcher.frames)
             assert wait_until(lambda: len(watcher.frames) >= before + 5, timeout=10), "live frames stopped"
+
+            def alerted() -> bool:
+                status, body, _ = get(base, token, "/api/v1/alerts")
+                return status == 200 and any(a["kind"] == "recording_stopped" for a in json.loads(body)["items"])
+
+            assert wait_until(alerted, timeout=10), "no recording_stopped alert"
         assert not list((tmp_path / "rec").rglob("*.ts"))
     finally:
         service.stop()

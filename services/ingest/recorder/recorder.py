@@ -39,6 +39,8 @@ FULL_RETRY_S = 30.0
 IDLE_S = 5.0
 """No unit this long: the segment in hand is closed (the stream stopped) and the recording pauses."""
 RETENTION_EVERY_S = 60.0
+WAITING_VIDEO = "waiting for video"
+WAITING_KEYFRAME = "waiting for a keyframe with a capture time"
 _STOP = object()
 Item = VideoIn | KlvIn
 
@@ -75,7 +77,7 @@ class CameraRecorder:
         self._gap = threading.Event()
         self._lock = threading.Lock()
         self._state = RecordingState.PAUSED
-        self._detail: str | None = "waiting for video"
+        self._detail: str | None = WAITING_VIDEO
         self._blocked_until = 0.0
         self._next_disk_check = 0.0
         self._next_retention = 0.0
@@ -178,8 +180,8 @@ class CameraRecorder:
                 self._finish(self._segmenter.video(item))
                 if self._segmenter.recording:
                     self._set(RecordingState.RECORDING, None)
-                elif self.state[0] is RecordingState.RECORDING or self.state[1] == "waiting for video":
-                    self._set(RecordingState.PAUSED, "waiting for a keyframe")
+                elif self.state in ((RecordingState.RECORDING, None), (RecordingState.PAUSED, WAITING_VIDEO)):
+                    self._set(RecordingState.PAUSED, WAITING_KEYFRAME)  # a slow disk's detail stays until recording
             elif isinstance(item, KlvIn):
                 self._segmenter.klv(item)
             self.written += 1
@@ -217,7 +219,7 @@ class CameraRecorder:
             detail = f"{space.free_share:.1%} of the disk free, below the floor of {self.cfg.min_free_share:.1%}"
             self._block(RecordingState.DISK_LOW, detail, DISK_CHECK_S)
         elif self.state[0] in (RecordingState.DISK_LOW, RecordingState.ERROR) and self._clock() >= self._blocked_until:
-            self._set(RecordingState.PAUSED, "waiting for a keyframe")
+            self._set(RecordingState.PAUSED, WAITING_KEYFRAME)
 
     # --- segments -------------------------------------------------------------------------------
 

@@ -44,7 +44,9 @@ def _fetch(settings: BackendSettings, doc: dict[str, Any]) -> bytes:
         reply = fetch(url, token=token, timeout_s=settings.clip_fetch_timeout_s, max_bytes=MAX_SEGMENT_BYTES)
     except Unreachable as exc:
         logger.warning("recorded segment %s: %s", url, exc)
-        raise ApiError(504 if exc.timed_out else 502, "bad_gateway", "the camera's ingest is not reachable") from exc
+        if exc.timed_out:
+            raise ApiError(504, "gateway_timeout", "the camera's ingest did not send a segment in time") from exc
+        raise ApiError(502, "bad_gateway", "the camera's ingest is not reachable") from exc
     if reply.status != 200:
         logger.warning("recorded segment %s: ingest answered %d", url, reply.status)
         raise ApiError(502, "bad_gateway", f"the camera's ingest answered {reply.status} for a recorded segment")
