@@ -107,7 +107,7 @@ class Segmenter:
                 logger.info("%s/%s: PTS jumped by %d ticks; new segment", self.folder.asset, self.folder.camera, jump)
                 closed, current = self.close(), None
             elif unit.keyframe and unit.pts - current.first_pts >= self.segment_ticks:
-                closed, current = self.close(), None
+                closed, current = self.close(unit.stamp), None  # ends where the next begins: no gap, no overlap
         if current is None:
             if not unit.keyframe or unit.stamp is None:
                 return closed
@@ -142,8 +142,9 @@ class Segmenter:
         self._open = _Open(part, handle, remuxer, unit)
         return self._open
 
-    def close(self) -> Closed | None:
-        """End the open segment and give it its final name; a segment that cannot be finished is removed."""
+    def close(self, end: datetime | None = None) -> Closed | None:
+        """End the open segment and give it its final name (``end``: the next segment's start, when one follows
+        at once; else just after its last frame); a segment that cannot be finished is removed."""
         current, self._open = self._open, None
         if current is None:
             return None
@@ -155,7 +156,9 @@ class Segmenter:
             if current.remuxer.video_units == 0:
                 current.part.unlink(missing_ok=True)
                 return None
-            segment = self.folder.close_part(current.part, current.start, current.end())
+            last = current.end()
+            finish = end if end is not None and current.start < end <= last + timedelta(seconds=1) else last
+            segment = self.folder.close_part(current.part, current.start, finish)
             return Closed(segment, current.remuxer.video_units, current.remuxer.klv_units)
         except (OSError, av.error.FFmpegError) as exc:
             logger.warning("%s/%s: segment %s lost: %s", self.folder.asset, self.folder.camera, current.part.name, exc)

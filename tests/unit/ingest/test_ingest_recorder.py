@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import errno
+import itertools
 import io
 import threading
 import time
@@ -76,6 +77,7 @@ def test_segments_are_cut_at_keyframes_keep_their_klv_and_are_announced(tmp_path
     assert len(closed) == 4  # 2 s segments at the 1 s keyframes of 7 s: 0-2, 2-4, 4-6, 6-7
     assert [round((m.start - T0).total_seconds(), 1) for m in closed] == [0.0, 2.0, 4.0, 6.0]
     assert round((closed[-1].end - T0).total_seconds(), 1) == 7.0
+    assert all(a.end == b.start for a, b in itertools.pairwise(closed))  # contiguous
     assert sum(m.frames for m in closed) == 70
     for message in closed:
         path = resolve(tmp_path, message.path)
