@@ -3,8 +3,8 @@
 from __future__ import annotations
 
 import errno
-import itertools
 import io
+import itertools
 import threading
 import time
 from collections.abc import Callable
@@ -150,8 +150,9 @@ def test_a_disk_below_its_floor_stops_recording_and_offers_never_block(tmp_path:
     started = time.perf_counter()
     feed(rec, stream(3.0))
     assert wait_for(lambda: rec.state[0] is RecordingState.DISK_LOW)
+    detail = rec.state[1] or ""
     rec.stop()
-    assert "below the floor" in (rec.state[1] or "") or rec.state[0] is RecordingState.PAUSED
+    assert "1.0% of the disk free, below the floor of 5.0%" in detail
     assert not [m for m in announced if m.change is SegmentChange.CLOSED]
     assert time.perf_counter() - started < 10
 
@@ -202,15 +203,18 @@ def test_a_slow_disk_drops_units_pauses_and_never_stalls_the_capture_thread(tmp_
 
     announced: list[RecordingSegment] = []
     rec = recorder(tmp_path, announced, opener=slow, queue_units=20)
+    seen: list[tuple[RecordingState, str | None]] = []
+    rec._on_change = lambda: seen.append(rec.state)
     rec.start()
     started = time.perf_counter()
     feed(rec, stream(4.0))
     offered_s = time.perf_counter() - started
     gate.set()
     assert rec.dropped > 0
-    assert wait_for(lambda: rec.state[0] is RecordingState.PAUSED and "too slow" in (rec.state[1] or ""))
+    assert wait_for(lambda: any(s is RecordingState.PAUSED and "too slow" in (d or "") for s, d in seen))
     rec.stop()
     assert offered_s < 4.0
+    assert any(m.change is SegmentChange.CLOSED for m in announced)  # it records again after the gap
 
 
 def test_a_clip_is_cut_from_segments_with_its_klv_and_as_mp4(tmp_path: Path) -> None:
