@@ -50,6 +50,7 @@ from shared.contracts.events import (
 )
 from shared.contracts.frames import FrameHeader, FrameRef, PoseQuality
 from shared.contracts.localization import FixSource, LocalizedObject, Uncertainty
+from shared.contracts.recordings import RecordingSegment, RecordingState, SegmentChange
 from shared.contracts.telemetry import Telemetry, TelemetrySource
 from shared.contracts.topics import CommandKind, TopicKind
 from shared.contracts.tracks import TrackerKind, TrackState, TrackUpdate
@@ -105,7 +106,9 @@ EXAMPLES: dict[TopicKind, Message] = {
         asset=ASSET,
         kind=AssetKind.UAV,
         state=Availability.ONLINE,
-        cameras=[CameraInfo(camera=CAMERA, width=1280, height=720, stream=StreamState.OK)],
+        cameras=[
+            CameraInfo(camera=CAMERA, width=1280, height=720, stream=StreamState.OK, recording=RecordingState.RECORDING)
+        ],
         last_telemetry=T0,
     ),
     TopicKind.TELEMETRY: Telemetry(
@@ -259,6 +262,19 @@ EXAMPLES: dict[TopicKind, Message] = {
         reason="not an INUS frame message (bad magic)",
         payload_size=5,
         payload_head_b64="aGVsbG8=",
+    ),
+    TopicKind.RECORDINGS: RecordingSegment(
+        **_ids("recording"),
+        asset=ASSET,
+        camera=CAMERA,
+        change=SegmentChange.CLOSED,
+        path="uav1/rgb/20260601/20260601T120000000Z-20260601T120010000Z.ts",
+        start=T0,
+        end=datetime(2026, 6, 1, 12, 0, 10, tzinfo=UTC),
+        frames=300,
+        klv_units=300,
+        bytes=3_145_728,
+        url="http://127.0.0.1:8889/recordings/uav1/rgb/20260601/20260601T120000000Z-20260601T120010000Z.ts",
     ),
 }
 
