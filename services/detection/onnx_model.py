@@ -10,6 +10,8 @@ from pathlib import Path
 import numpy as np
 import onnxruntime as ort
 
+from shared.inference import session_options
+
 logger = logging.getLogger(__name__)
 
 
@@ -39,10 +41,7 @@ class OnnxModel:
     """One model loaded in onnxruntime (CPU unless providers say otherwise)."""
 
     def __init__(self, path: Path | str, threads: int | None = None, providers: Sequence[str] | None = None) -> None:
-        options = ort.SessionOptions()
-        if threads:
-            options.intra_op_num_threads = threads
-            options.inter_op_num_threads = 1
+        options = session_options(threads)
         self.path = Path(path)
         self.session = ort.InferenceSession(
             str(self.path), options, providers=list(providers or ["CPUExecutionProvider"])

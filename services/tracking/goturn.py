@@ -18,6 +18,7 @@ import numpy as np
 import onnxruntime as ort
 
 from services.tracking.boxes import Box, center
+from shared.inference import session_options
 
 logger = logging.getLogger(__name__)
 
@@ -35,7 +36,7 @@ class GoturnTracker:
     """Regresses the box in the current frame from crops of the previous and current frames."""
 
     def __init__(self, model_path: Path) -> None:
-        options = ort.SessionOptions()
+        options = session_options()
         options.log_severity_level = 3
         try:
             self._session = ort.InferenceSession(str(model_path), options, providers=["CPUExecutionProvider"])

@@ -11,6 +11,7 @@ import onnxruntime as ort
 from numpy.typing import NDArray
 
 from services.usv_fusion.features import CLASSES, CONTEXT, N_POINTS, TargetInputs
+from shared.inference import session_options
 
 logger = logging.getLogger(__name__)
 
@@ -36,9 +37,7 @@ class OnnxMatcher:
     def __init__(self, path: Path, *, threads: int = 1) -> None:
         if not path.is_file():
             raise ModelError(f"MGNN-DANet model not found: {path}")
-        options = ort.SessionOptions()
-        options.intra_op_num_threads = threads
-        options.inter_op_num_threads = 1
+        options = session_options(threads)
         options.graph_optimization_level = ort.GraphOptimizationLevel.ORT_ENABLE_ALL
         try:
             self.session = ort.InferenceSession(str(path), options, providers=["CPUExecutionProvider"])
