@@ -179,6 +179,10 @@ services:
     optional: {compose: "profile sim"}
     settings:
       INUS_SIM_WORLD_OUTPUT: {value: stream, stack: stream}
+      INUS_SIM_WORLD_EPOCH:
+        value: "2026-01-01T00:00:00Z"
+        stack: "2026-01-01T00:00:00Z"
+        why: "one world clock: every simulated camera shows an actor in one place at one time"
       INUS_SIM_WORLD_VIDEO_UDP: {stack: "127.0.0.1:{udp:demo-uav1-video}", compose: "172.30.89.1:5600"}
       INUS_SIM_WORLD_MAVLINK_UDP: {stack: "127.0.0.1:{udp:mavlink}", compose: "172.30.89.1:14550"}
   sim-mast1:
@@ -188,6 +192,10 @@ services:
     optional: {compose: "profile sim"}
     settings:
       INUS_SIM_WORLD_OUTPUT: {value: stream, stack: stream}
+      INUS_SIM_WORLD_EPOCH:
+        value: "2026-01-01T00:00:00Z"
+        stack: "2026-01-01T00:00:00Z"
+        why: "one world clock: every simulated camera shows an actor in one place at one time"
       INUS_SIM_WORLD_VIDEO_UDP: {stack: "127.0.0.1:{udp:demo-mast1-video}", compose: "172.30.89.1:5602"}
   sim-harbour:
     account: sim

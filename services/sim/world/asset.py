@@ -25,7 +25,7 @@ from typing import Literal, Protocol
 
 import cv2
 import numpy as np
-from pydantic import Field, model_validator
+from pydantic import AwareDatetime, Field, model_validator
 from pydantic_settings import BaseSettings, SettingsConfigDict
 
 from services.sim.world.config import WorldConfig
@@ -77,7 +77,12 @@ class WorldAssetSettings(BaseSettings):
     night: bool = Field(False, title="Night variant")
     sensor_noise: bool = Field(True, title="Add sensor noise to frames")
     jpeg_quality: int = Field(85, ge=30, le=100, title="JPEG quality of analysis frames")
-    start_s: float = Field(0.0, ge=0.0, title="World time at start (s)")
+    start_s: float = Field(0.0, ge=0.0, title="World time at start (s), where no epoch is given")
+    epoch: AwareDatetime | None = Field(
+        None,
+        title="When world time 0 was (UTC): one for every simulated asset of a world, so that all show an actor in "
+        "one place at one time (None: start_s before this process started)",
+    )
     status_period_s: float = Field(5.0, gt=0.0, le=300.0, title="How often the retained status is refreshed (s)")
     output: Literal["bus", "stream"] = Field(
         "bus", title="stream: video to video_udp, telemetry to mavlink_udp (ingest publishes); bus: publish here"
@@ -255,6 +260,8 @@ class CameraAsset:
                 self.streams[c.spec.name] = CameraStream((video_host, video_port + i), size, c.spec.fps, bitrate)
         self._last_system_time = -math.inf
         self._start_wall = time.monotonic()
+        self._t0 = settings.start_s
+        """World time when the run started (s)."""
 
     # --- publishing ---------------------------------------------------------------------------
 
@@ -323,7 +330,7 @@ class CameraAsset:
         assert self._udp is not None
         sock, addr = self._udp
         msl = as_msl(message, self.world.cfg.geoid_undulation_m)
-        boot = round((sample.t_stamp + BOOT_LEAD_S) * 1000)
+        boot = round((sample.t_stamp - self._t0 + BOOT_LEAD_S) * 1000)  # since the simulated autopilot booted
         frames = []
         if sample.t_stamp - self._last_system_time >= 1.0:
             self._last_system_time = sample.t_stamp
@@ -397,16 +404,23 @@ class CameraAsset:
 
     def world_time(self) -> float:
         """World time now (s)."""
-        return self.settings.start_s + (time.monotonic() - self._start_wall)
+        return self._t0 + (time.monotonic() - self._start_wall)
 
     def run(self, stop: threading.Event) -> None:
         """Publish frames and telemetry in real time until ``stop``; late frame ticks are dropped and counted."""
+        started = datetime.now(UTC)
         self._start_wall = time.monotonic()
-        self.epoch = datetime.now(UTC) - timedelta(seconds=self.settings.start_s)  # world time 0, as run starts
+        if self.settings.epoch is not None:  # the world's own clock, shared with the other simulated assets
+            self.epoch = self.settings.epoch
+            self._t0 = (started - self.settings.epoch).total_seconds()
+        else:
+            self.epoch = started - timedelta(seconds=self.settings.start_s)
+            self._t0 = self.settings.start_s
+        t0 = self._t0
         fps = {name: sim.cam.spec.fps for name, sim in self.sims.items()}
         rate = self.primary.telemetry.noise.rate_hz
         next_frame = dict.fromkeys(self.sims, 0)
-        next_tel = math.ceil(self.settings.start_s * rate)
+        next_tel = math.ceil(t0 * rate)
         next_status = 0.0
         delay = self.settings.telemetry.delay_s
         lead = RenderLead(fps)
@@ -422,19 +436,19 @@ class CameraAsset:
                         self.send_frame(name, ready.pop(name))
                     continue
                 tick = next_frame[name]
-                t = self.settings.start_s + tick / fps[name]
+                t = t0 + tick / fps[name]
                 if t - lead.of(name) <= now:
                     late = max(0, int((now - t) * fps[name]))
                     if late:
                         self.dropped[name] += late
-                    t_frame = self.settings.start_s + (tick + late) / fps[name]
+                    t_frame = t0 + (tick + late) / fps[name]
                     next_frame[name] = tick + late + 1
                     if not self.streams:
                         self.publish_frame(name, t_frame)
                         continue
-                    started = time.monotonic()
+                    drawing = time.monotonic()
                     frame = self.render_for_stream(name, t_frame)
-                    lead.took(name, time.monotonic() - started)
+                    lead.took(name, time.monotonic() - drawing)
                     if t_frame <= self.world_time():
                         self.send_frame(name, frame)
                     else:
@@ -443,7 +457,7 @@ class CameraAsset:
                 self.publish_status()
                 next_status = now + self.settings.status_period_s
             frames_due = [
-                ready[n].t if n in ready else self.settings.start_s + next_frame[n] / fps[n] - lead.of(n)
+                ready[n].t if n in ready else t0 + next_frame[n] / fps[n] - lead.of(n)
                 for n in self.sims
             ]
             due = min([*frames_due, next_tel / rate + delay])

@@ -111,3 +111,27 @@ def test_a_running_camera_draws_ahead_but_sends_no_frame_before_its_capture_time
     both = sorted(captured.keys() & arrived.keys())
     assert len(both) >= 6
     assert all(arrived[pts] >= captured[pts] - 0.002 for pts in both), [(arrived[p], captured[p]) for p in both]
+
+
+def test_cameras_given_one_epoch_show_the_world_at_one_time_whenever_they_started(small_world: World) -> None:
+    """Two simulated assets started apart agree on world time: an actor is at one place at one instant in both."""
+    epoch = datetime.now(UTC) - timedelta(hours=5, seconds=0.25)
+    seen: list[tuple[float, float]] = []  # (world time of a frame, its capture time minus the epoch)
+    for asset_name in ("mast1", "uav1"):
+        bus = RecordingBus()
+        settings = WorldAssetSettings(asset=asset_name, seed=small_world.cfg.seed, epoch=epoch)
+        asset = CameraAsset(small_world, cameras_of(asset_name), bus, settings, EPOCH)
+        stop = threading.Event()
+        runner = threading.Thread(target=asset.run, args=(stop,), daemon=True)
+        runner.start()
+        time.sleep(0.6)
+        stop.set()
+        runner.join(10)
+        assert bus.frames, f"{asset_name} published no frame"
+        header = bus.frames[-1][0]
+        world_t = (datetime.now(UTC) - epoch).total_seconds()
+        seen.append((world_t, (header.frame.capture_time - epoch).total_seconds()))
+        time.sleep(0.3)  # the second asset starts later
+    for world_t, since_epoch in seen:
+        assert world_t - 2.0 < since_epoch <= world_t  # the frame is of the world's time now, not of its own start
+    assert seen[0][1] > 5 * 3600
