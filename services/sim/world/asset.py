@@ -456,10 +456,7 @@ class CameraAsset:
             if now >= next_status and not self.streams:
                 self.publish_status()
                 next_status = now + self.settings.status_period_s
-            frames_due = [
-                ready[n].t if n in ready else t0 + next_frame[n] / fps[n] - lead.of(n)
-                for n in self.sims
-            ]
+            frames_due = [ready[n].t if n in ready else t0 + next_frame[n] / fps[n] - lead.of(n) for n in self.sims]
             due = min([*frames_due, next_tel / rate + delay])
             stop.wait(max(0.0, due - self.world_time()))
 
