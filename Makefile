@@ -9,7 +9,7 @@ STAMP := $(VENV)/.installed
 APT_PACKAGES := mosquitto libusb-1.0-0 chromium chromium-driver
 DEMO_APT_PACKAGES := mosquitto libusb-1.0-0
 
-.PHONY: help venv system-deps test test-unit test-integration lint format typecheck schemas demo bench webui clean
+.PHONY: help venv system-deps test test-unit test-integration lint format typecheck schemas demo bench bench-compare bench-baseline bench-doc webui clean
 
 help:  ## List the targets
 	@grep -E '^[a-z-]+:.*## ' $(MAKEFILE_LIST) | awk -F':.*## ' '{printf "  %-18s %s\n", $$1, $$2}'
@@ -59,9 +59,17 @@ schemas: $(STAMP)  ## Regenerate docs/schemas/*.json and docs/topics.md from the
 demo: system-deps $(STAMP) webui  ## Start the whole platform with simulated assets on embedded defaults
 	$(PY) -m services.stack
 
-bench: $(STAMP)  ## Run every benchmark (each prints one JSON object)
-	@for b in $$(ls bench/*.py | grep -v -e __init__ -e servers); do \
-	  m=bench.$$(basename $$b .py); echo "== $$m"; $(PY) -m $$m || exit 1; done
+bench: $(STAMP)  ## Run every bench (BENCH="bus e2e": some; QUICK=1: quick modes) into bench/results/latest.json
+	$(PY) -m bench.results run $(if $(QUICK),--quick) $(BENCH)
+
+bench-compare: $(STAMP)  ## Print latest.json beside baseline.json; exit 1 if a figure fell by more than 15 %
+	$(PY) -m bench.results compare
+
+bench-baseline: $(STAMP)  ## After review: latest.json's entries (or BENCH="...") into baseline.json, and the doc
+	$(PY) -m bench.results baseline $(BENCH)
+
+bench-doc: $(STAMP)  ## Rewrite the generated summary in docs/benchmarks.md from baseline.json
+	$(PY) -m bench.results doc
 
 clean:  ## Remove the virtual environment and build outputs
 	rm -rf $(VENV) webui/dist webui/node_modules .pytest_cache .mypy_cache .ruff_cache

@@ -3,7 +3,8 @@
 The benches are found on disk (every ``bench/*.py`` but the package's ``__init__``; shared helpers live in
 ``bench/support/``), so a new one is covered without being listed here. Each declares the keys of its JSON
 object once, as the module constant ``KEYS``; the test runs ``python -m bench.NAME --quick`` in a subprocess
-and compares the last line of its output with them.
+and compares the last line of its output with them. Each key must also be covered by the figures table
+(``bench/results/figures.py``: a direction, or shown on purpose), so a new key is not left unjudged.
 """
 
 from __future__ import annotations
@@ -13,9 +14,13 @@ import json
 import os
 import subprocess
 import sys
+from fnmatch import fnmatchcase
 from pathlib import Path
 
 import pytest
+
+from bench.results.figures import ALWAYS_SHOWN, FIGURES, covered
+from bench.results.runs import all_runs
 
 ROOT = Path(__file__).resolve().parents[2]
 BENCHES = sorted(p.stem for p in (ROOT / "bench").glob("*.py") if p.stem != "__init__")
@@ -36,6 +41,20 @@ def declared_keys(name: str) -> tuple[str, ...]:
 def test_benches_are_found() -> None:
     """Discovery sees the benches (an empty list would make every other test here vanish)."""
     assert {"bus", "backend", "e2e"} <= set(BENCHES)
+
+
+@pytest.mark.parametrize("name", BENCHES)
+def test_bench_keys_are_in_the_figures_table(name: str) -> None:
+    """Every key the bench declares has a row in bench/results/figures.py, and every row names a declared key."""
+    keys = declared_keys(name)
+    for run in [r for r in all_runs(ROOT) if r.module == name]:
+        assert run.name in FIGURES, f"bench/{name}.py: no entry {run.name!r} in bench/results/figures.py"
+        missing = [k for k in keys if not covered(run.name, k)]
+        assert not missing, f"{run.name}: keys {missing} have no direction and are not shown in figures.py"
+        table = FIGURES[run.name]
+        patterns = [f.path.split(".", 1)[0] for f in table.figures] + [*table.shown, *ALWAYS_SHOWN]
+        stale = [p for p in patterns if not any(fnmatchcase(k, p) for k in keys)]
+        assert not stale, f"{run.name}: figures.py names {stale}, which bench/{name}.py does not print"
 
 
 @pytest.mark.parametrize("name", BENCHES)
