@@ -47,6 +47,9 @@ def cmd_baseline(args: argparse.Namespace) -> int:
     print(f"baseline: {len(ok)} entries from {args.latest} ({', '.join(sorted(ok)) or 'none'})")
     if skipped:
         print(f"not copied (failed in latest): {', '.join(skipped)}")
+    absent = sorted(set(names) - set(latest))
+    if absent:
+        print(f"not copied (not in latest): {', '.join(absent)}")
     docgen.write(args.doc, store.load(args.baseline))
     print(f"rewrote the generated section of {args.doc}")
     return 0

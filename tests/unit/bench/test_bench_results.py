@@ -16,6 +16,7 @@ import pytest
 
 from bench.results import BASELINE, DOC, compare, docgen, runner, runs, store
 from bench.results.__main__ import main
+from bench.results.figures import Goal
 
 
 def entry(result: dict[str, Any], *, quick: bool = False) -> dict[str, Any]:
@@ -133,7 +134,7 @@ def test_baseline_copies_only_successful_entries_and_rewrites_the_doc(tmp_path: 
     text = doc.read_text()
     assert "old" not in text and text.endswith(f"{docgen.END}\n\nanalysis stays\n")
     assert (
-        "| bus | `throughput_ratio` *: bus msg/s over raw paho's (median of rounds) | 0.95 (quick) | ≥ 0.9 | met |"
+        "| bus | `throughput_ratio` \\*: bus msg/s over raw paho's (median of rounds) | 0.95 (quick) | ≥ 0.9 | met |"
         in text
     )
     assert (
@@ -197,3 +198,19 @@ def test_the_interpreter_is_shown_relative_to_the_repository(tmp_path: Path) -> 
     shown = runner.shown_command([str(python), "-m", "bench.bus", "--quick"], tmp_path)
     assert shown == ".venv/bin/python -m bench.bus --quick"
     assert runner.shown_command([sys.executable, "-m", "bench.bus"], tmp_path / "elsewhere") == "python -m bench.bus"
+
+
+def test_figures_are_the_numbers_of_the_json_by_dotted_path() -> None:
+    result = {"a": 1, "b": {"c": 2.5, "d": "text", "e": [1, 2]}, "ok": True, "nan": float("nan"), "none": None}
+    assert store.figures(result) == {"a": 1.0, "b.c": 2.5}
+
+
+def test_goals() -> None:
+    assert Goal(">=", 0.9).met(0.9) and not Goal(">=", 0.9).met(0.89)
+    assert Goal("<", 1).met(0.99) and not Goal("<", 1).met(1.0)
+    assert Goal("within", 0.85, 0.95).met(0.9) and not Goal("within", 0.85, 0.95).met(0.96)
+    assert (str(Goal(">=", 1_000_000)), str(Goal("<", 300)), str(Goal("within", 0.85, 0.95))) == (
+        "≥ 1,000,000",
+        "< 300",
+        "0.85–0.95",
+    )
