@@ -210,7 +210,7 @@ def render(report: Report, *, tolerance: float = TOLERANCE) -> str:
             tail = str(run.latest.get("error", "")).strip().splitlines()[-12:]
             out += ["  FAILED in latest:", *(f"    {line}" for line in tail)]
         if run.rows:
-            header = ["figure", "baseline", "latest", "ratio", "better", "goal", ""]
+            header = ["figure", "baseline", "latest", "latest/baseline", "better", "goal", ""]
             out += _table([header, *(_row_text(r) for r in run.rows)])
     flagged, failed = report.flagged, report.failed
     compared = sum(1 for r in report.runs for row in r.rows if row.fell is not None)
