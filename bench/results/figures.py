@@ -269,6 +269,18 @@ FIGURES: dict[str, BenchFigures] = {
         ),
         ("fixes_valid_fraction", "event_latency_*", "sim_*"),
     ),
+    "objects": BenchFigures(
+        "objects on the demo stack against the simulated world's truth",
+        (
+            down("list_rows_per_true_object", at_most(1.2), what="list rows per true object seen"),
+            down("id_switches_per_object", at_most(0.1), what="identity switches per true object"),
+            up("live_idf1", at_least(0.8), what="IDF1 of the live pipeline"),
+            up("live_mota", what="MOTA of the live pipeline"),
+            up("fusion_recall", at_least(0.9), what="objects both cameras saw, reported as one"),
+            down("fusion_false_merge_rate", at_most(0.05), what="object ids covering two true objects"),
+        ),
+        ("true_objects", "list_rows", "fixes", "unmatched_fixes", "frames_scored", "seconds"),
+    ),
     "overload": BenchFigures(
         "overload: the demo stack with a third camera, more than the machine carries",
         (
