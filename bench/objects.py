@@ -35,7 +35,7 @@ import time
 import urllib.request
 from collections import defaultdict
 from dataclasses import dataclass
-from datetime import UTC, datetime
+from datetime import datetime
 from pathlib import Path
 from typing import Any
 
@@ -48,6 +48,7 @@ if str(ROOT) not in sys.path:
 
 from bench.support.polling import wait_until  # noqa: E402
 from bench.support.stack import RunningStack, demo_stack  # noqa: E402
+from bench.support.stored import stored_time  # noqa: E402
 from services.sim.world.asset import WorldAssetSettings  # noqa: E402
 from services.sim.world.config import WorldConfig  # noqa: E402
 from services.sim.world.presets import resolve  # noqa: E402
@@ -99,13 +100,6 @@ class Fix:
     gate_m: float
 
 
-def _time(value: Any) -> datetime:
-    """A stored time (a datetime, or nx-27017's naive ISO string in UTC) as an aware datetime."""
-    if isinstance(value, str):
-        value = datetime.fromisoformat(value)
-    return value if value.tzinfo is not None else value.replace(tzinfo=UTC)
-
-
 def database(stack: RunningStack) -> Any:
     """The stack's database, from the line it prints when it is up."""
     from pymongo import MongoClient
@@ -153,7 +147,7 @@ def stored_fixes(db: Any, since: datetime) -> dict[tuple[str, int], list[Fix]]:
     """The tracked fixes captured after ``since``, by camera and frame."""
     fixes: dict[tuple[str, int], list[Fix]] = defaultdict(list)
     for doc in db["localized"].find({"tracked": True}):
-        if _time(doc["capture_time"]) < since:
+        if stored_time(doc["capture_time"]) < since:
             continue
         camera = f"{doc['asset']}/{doc['camera']}"
         ce90 = (doc.get("uncertainty") or {}).get("ce90_m") or 0.0
@@ -172,7 +166,7 @@ def scored_frames(db: Any, epoch: datetime, since: datetime, most: int | None) -
     for doc in db["detections"].find({}, {"frame": 1}):
         frame = doc["frame"]
         camera = f"{frame['asset']}/{frame['camera']}"
-        captured = _time(frame["capture_time"])
+        captured = stored_time(frame["capture_time"])
         if camera in CAMERAS and captured >= since:
             frames[camera][int(frame["seq"])] = (captured - epoch).total_seconds()
     if most is None:
@@ -243,7 +237,7 @@ def _fusion(seen: list[tuple[str, float, str]]) -> tuple[bool, bool]:
 
 def _seen_since(event: dict[str, Any], since: datetime) -> bool:
     """Whether an object event's object was still seen after ``since`` (a row of the window)."""
-    return "last_seen" in event and _time(event["last_seen"]) >= since
+    return "last_seen" in event and stored_time(event["last_seen"]) >= since
 
 
 def _figure(value: Any) -> float | None:
@@ -306,7 +300,7 @@ def run(seconds: float, most_frames: int | None = None) -> dict[str, Any]:
         first = wait_until(lambda: db["localized"].find_one({"tracked": True}, {"capture_time": 1}), 240)
         if first is None:
             raise RuntimeError("no tracked fix stored in 240 s:\n" + stack.tail())
-        since = _time(first["capture_time"])
+        since = stored_time(first["capture_time"])
         time.sleep(seconds)
         figures = score(db, world, epoch, since, most_frames)
     return {**figures, "seconds": seconds}

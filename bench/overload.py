@@ -41,6 +41,7 @@ if str(ROOT) not in sys.path:
 
 from pymongo import MongoClient  # noqa: E402
 
+from bench.support.stored import stored_time  # noqa: E402
 from services.stack.config import SIMULATED_ASSETS, default_children  # noqa: E402
 from services.stack.servers import LOOPBACK, free_port  # noqa: E402
 from shared.bus import Bus, BusSettings, Delivery  # noqa: E402
@@ -72,13 +73,6 @@ KEYS = (
     "quick",
 )
 """The keys of the JSON object this bench prints."""
-
-
-def _parse_time(value: Any) -> datetime:
-    """A stored time (a datetime, or nx-27017's naive ISO string in UTC) as an aware datetime."""
-    if isinstance(value, str):
-        value = datetime.fromisoformat(value)
-    return value if value.tzinfo is not None else value.replace(tzinfo=UTC)
 
 
 def stack_config(ports: dict[str, int], run_dir: Path) -> dict[str, Any]:
@@ -147,10 +141,10 @@ def lag_figures(docs: list[dict[str, Any]], since: datetime) -> tuple[float | No
     ``since``, and how many there were."""
     points = []
     for d in docs:
-        stored = _parse_time(d["stored_at"])
+        stored = stored_time(d["stored_at"])
         if stored >= since:
             points.append(
-                ((stored - since).total_seconds() / 60.0, (stored - _parse_time(d["capture_time"])).total_seconds())
+                ((stored - since).total_seconds() / 60.0, (stored - stored_time(d["capture_time"])).total_seconds())
             )
     if len(points) < 2:
         return None, None, len(points)
@@ -221,7 +215,7 @@ def run(duration_s: float) -> dict[str, Any]:
             _stop(stack)
             log.close()
     since = started + (window_end - started) * WARMUP_FRACTION
-    in_window = [d for d in docs if _parse_time(d["stored_at"]) <= window_end]
+    in_window = [d for d in docs if stored_time(d["stored_at"]) <= window_end]
     p99, slope, fixes = lag_figures(in_window, since)
     by_service: dict[str, int] = {}
     for s in statuses:
