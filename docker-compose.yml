@@ -179,6 +179,7 @@ services:
       INUS_BACKEND_PORT: "8080"
       INUS_BACKEND_ADMIN_PASSWORD: ${INUS_BACKEND_ADMIN_PASSWORD:?set INUS_BACKEND_ADMIN_PASSWORD in .env}
       INUS_BACKEND_WHEP_UPSTREAM_TOKEN: ${INUS_WHEP_TOKEN:?set INUS_WHEP_TOKEN in .env}
+      INUS_BACKEND_INGEST_ORIGINS: '["http://172.30.89.1:8889"]'
       INUS_BACKEND_BASEMAP_DIRS: '["/data/basemaps"]'
     volumes:
       - ./basemaps:/data/basemaps:ro  # offline base layers: drop MBTiles, PMTiles and GeoTIFF files here

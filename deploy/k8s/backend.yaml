@@ -111,6 +111,9 @@ spec:
             - name: INUS_BACKEND_WHEP_UPSTREAM_TOKEN
               valueFrom:
                 secretKeyRef: {name: inus-env, key: INUS_WHEP_TOKEN}
+            # The only servers the proxy and the clip export call: each asset group's ingest.
+            - name: INUS_BACKEND_INGEST_ORIGINS
+              value: '["http://ingest-air:8889", "http://ingest-mast:8889"]'
             - name: INUS_BACKEND_BASEMAP_DIRS
               value: '["/data/basemaps"]'
           # Ready: database and broker reachable (503 otherwise). Alive: the HTTP server answers at all, so a

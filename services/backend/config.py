@@ -11,6 +11,7 @@ from pydantic_settings import SettingsConfigDict
 from services.backend.security.passwords import weakness
 from shared.settings import FILE_SUFFIX, PlatformSettings, env_name, uri_credentials_problem
 from shared.settings import weakness as secret_weakness
+from shared.settings.endpoints import http_origin
 
 REPO_ROOT = Path(__file__).resolve().parents[2]
 
@@ -106,6 +107,12 @@ class BackendSettings(PlatformSettings):
     whep_upstream_token: SecretStr | None = Field(
         default=None, title="Bearer token sent to ingest's WHEP endpoints (ingest's INUS_INGEST_WHEP_TOKEN; None: none)"
     )
+    ingest_origins: list[str] = Field(
+        default_factory=lambda: ["http://127.0.0.1:8889"],
+        min_length=1,
+        title="Origins (scheme://host:port) of the ingest servers the back end calls for live video and recorded "
+        "segments; a camera or segment reported on another is refused, so the upstream token goes nowhere else",
+    )
     whep_upstream_timeout_s: float = Field(
         default=10.0, gt=0, le=120, title="Longest wait for ingest's WHEP endpoint to answer a proxied request (s)"
     )
@@ -135,6 +142,11 @@ class BackendSettings(PlatformSettings):
     alert_rule_window_s: float = Field(
         default=60.0, ge=0, le=86_400, title="Window of the per-rule limit; the rest are grouped (0: no limit, s)"
     )
+
+    @field_validator("ingest_origins")
+    @classmethod
+    def _origins(cls, value: list[str]) -> list[str]:
+        return [http_origin(v) for v in value]
 
     @field_validator("retention_s")
     @classmethod

@@ -82,6 +82,11 @@ services:
       INUS_BACKEND_PORT: {value: "8080", why: "the stack uses the default, the port above"}
       INUS_BACKEND_ADMIN_PASSWORD: {secret: admin-password, why: "unset in the stack: the back end prints a generated one"}
       INUS_BACKEND_WHEP_UPSTREAM_TOKEN: {secret: whep-token}
+      INUS_BACKEND_INGEST_ORIGINS:
+        stack: '["http://127.0.0.1:{ingest_whep_port}"]'
+        compose: '["http://172.30.89.1:8889"]'
+        k8s: '["http://ingest-air:8889", "http://ingest-mast:8889"]'
+        why: "where ingest's WHEP and recordings are served (its INUS_INGEST_WHEP_PUBLIC_URL), the only servers the back end calls"
       INUS_BACKEND_BASEMAP_DIRS:
         stack: '["{repo}/basemaps", "{run_dir}/sim/basemaps"]'
         compose: '["/data/basemaps"]'

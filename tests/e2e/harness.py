@@ -173,6 +173,7 @@ def start_platform(
         webui_dir=WEBUI_DIST,
         token_cache_s=0,
         command_timeout_s=5.0,
+        ingest_origins=[whep.url_for(*video)] if whep is not None and video is not None else ["http://127.0.0.1:8889"],
         **(FAST if tuning is None else tuning),
     )
     # a one-off back end ends its session when it stops: an offline member of the "backend" share group would keep

@@ -39,8 +39,9 @@ from tests.unit.ingest.ingest_media import frame_image
 ADMIN_PASSWORD = "proxy-admin-password-71"
 VIEWER_PASSWORD = "proxy-onlooker-pass-72"
 UPSTREAM_TOKEN = "Wq8-proxy-upstream-Zt4k"
-ASSETS = ("uav1", "uav2", "uav3", "uav4")
-"""uav1: served; uav2: an ingest with another token; uav3: nothing listening; uav4: listening, never answering."""
+ASSETS = ("uav1", "uav2", "uav3", "uav4", "uav5")
+"""uav1: served; uav2: an ingest with another token; uav3: nothing listening; uav4: listening, never answering;
+uav5: a status (forged on the bus) naming a server that is not one of the back end's ingest origins."""
 
 
 @dataclass
@@ -50,6 +51,8 @@ class Proxy:
     url: str
     token: str
     whep: WhepServer
+    stranger: socket.socket
+    """Listens where uav5's forged status points, to show that nothing came."""
 
     def call(self, method: str, path: str, body: bytes | None = None, media: str | None = None) -> tuple[int, Any]:
         """One request with the viewer's token: status and the JSON error (or the raw body of a success)."""
@@ -81,6 +84,10 @@ def proxy(mqtt_dev_broker: DevBroker, mongo_uri: str) -> Iterator[Proxy]:
     silent = socket.socket()
     silent.bind(("127.0.0.1", 0))
     silent.listen(8)  # accepts in the kernel, never answers
+    stranger = socket.socket()
+    stranger.bind(("127.0.0.1", 0))
+    stranger.listen(8)
+    stranger.settimeout(0.5)
     stop = threading.Event()
 
     def feed() -> None:
@@ -103,6 +110,12 @@ def proxy(mqtt_dev_broker: DevBroker, mongo_uri: str) -> Iterator[Proxy]:
         ingest_batch_wait_ms=1,
         whep_upstream_token=UPSTREAM_TOKEN,
         whep_upstream_timeout_s=1.0,
+        ingest_origins=[
+            whep.url_for("uav1", "rgb"),
+            other.url_for("uav2", "rgb"),
+            f"http://127.0.0.1:{dead_port}",
+            f"http://127.0.0.1:{silent.getsockname()[1]}",
+        ],
     )
     # session_expiry_s=0: this one-off back end leaves no offline member in the share group behind it
     backend = Backend(settings, BusSettings(url=mqtt_dev_broker.url, session_expiry_s=0)).start()
@@ -116,6 +129,7 @@ def proxy(mqtt_dev_broker: DevBroker, mongo_uri: str) -> Iterator[Proxy]:
             "uav2": other.url_for("uav2", "rgb"),
             "uav3": f"http://127.0.0.1:{dead_port}/whep/uav3/rgb",
             "uav4": f"http://127.0.0.1:{silent.getsockname()[1]}/whep/uav4/rgb",
+            "uav5": f"http://127.0.0.1:{stranger.getsockname()[1]}/whep/uav5/rgb",
         }
         for asset in ASSETS:
             publisher.publish(topics.asset_status(asset), _status(asset, urls[asset]).to_json(), retain=True)
@@ -137,7 +151,7 @@ def proxy(mqtt_dev_broker: DevBroker, mongo_uri: str) -> Iterator[Proxy]:
             timeout=10,
         )
         assert stored, "the asset statuses were not stored"
-        yield Proxy(http.url, token, whep)
+        yield Proxy(http.url, token, whep, stranger)
     finally:
         for asset in ASSETS:
             publisher.publish(topics.asset_status(asset), b"", retain=True)
@@ -147,6 +161,7 @@ def proxy(mqtt_dev_broker: DevBroker, mongo_uri: str) -> Iterator[Proxy]:
         stop.set()
         feeder.join()
         silent.close()
+        stranger.close()
         other.stop()
         whep.stop()
         encoder.stop()
@@ -217,6 +232,13 @@ def test_unknown_cameras_and_dead_upstreams_get_clean_json_errors(
     assert (got, body["error"]["code"]) == (status, code), body
     assert time.monotonic() - started < 5.0
     assert "Traceback" not in body["error"]["message"]
+
+
+def test_a_status_naming_a_server_off_the_ingest_origins_is_refused_and_nothing_is_sent_there(proxy: Proxy) -> None:
+    got, (_headers, body) = proxy.call("POST", "/whep/uav5/rgb", b"v=0\r\n", "application/sdp")
+    assert (got, body["error"]["code"]) == (502, "bad_gateway"), body
+    with pytest.raises(TimeoutError):
+        proxy.stranger.accept()  # no connection came: neither the offer nor the upstream token left
 
 
 def test_a_bad_offer_is_the_ingests_400_and_a_wrong_media_type_is_refused_here(proxy: Proxy) -> None:

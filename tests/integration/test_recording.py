@@ -30,6 +30,7 @@ from services.ingest.assets_loader import parse_assets
 from services.ingest.config import IngestSettings
 from services.ingest.recorder.disk import DiskSpace
 from services.ingest.service import IngestService
+from services.stack.servers import free_port
 from shared.bus import BusSettings
 from shared.contracts.recordings import RecordingState
 from shared.media.h264 import H264Settings
@@ -94,9 +95,15 @@ assets:
 """
 
 
-def ingest(broker: DevBroker, folder: Path, port: int, free: float) -> IngestService:
+@pytest.fixture(scope="module")
+def whep_port() -> int:
+    """Ingest's HTTP port (WHEP and recorded segments), chosen first: the back end may call only that origin."""
+    return free_port()
+
+
+def ingest(broker: DevBroker, folder: Path, port: int, free: float, whep: int) -> IngestService:
     settings = IngestSettings(
-        instance=f"rec{uuid.uuid4().hex[:6]}", whep_port=0, whep_token=TOKEN, recordings_dir=folder / "rec"
+        instance=f"rec{uuid.uuid4().hex[:6]}", whep_port=whep, whep_token=TOKEN, recordings_dir=folder / "rec"
     )
     loaded = parse_assets(assets(port), folder / "assets.yaml")
     probe = lambda _p: DiskSpace(total=10**12, free=int(free * 10**12))  # noqa: E731
@@ -106,7 +113,7 @@ def ingest(broker: DevBroker, folder: Path, port: int, free: float) -> IngestSer
 
 
 @pytest.fixture
-def backend(mqtt_dev_broker: DevBroker, mongo_uri: str) -> Iterator[tuple[str, str]]:
+def backend(mqtt_dev_broker: DevBroker, mongo_uri: str, whep_port: int) -> Iterator[tuple[str, str]]:
     settings = BackendSettings(
         mongo_uri=mongo_uri,
         database=f"rec_{uuid.uuid4().hex[:12]}",
@@ -117,6 +124,7 @@ def backend(mqtt_dev_broker: DevBroker, mongo_uri: str) -> Iterator[tuple[str, s
         token_cache_s=0,
         ingest_batch_wait_ms=1,
         whep_upstream_token=TOKEN,
+        ingest_origins=[f"http://127.0.0.1:{whep_port}"],
     )
     service = Backend(settings, BusSettings(url=mqtt_dev_broker.url, session_expiry_s=0)).start()
     http = HttpServer(service.app, settings).start()
@@ -141,12 +149,12 @@ def get(base: str, token: str, path: str, **query: str) -> tuple[int, bytes, dic
 
 
 def test_a_recorded_camera_is_indexed_and_exported_with_its_klv(
-    mqtt_dev_broker: DevBroker, backend: tuple[str, str], tmp_path: Path
+    mqtt_dev_broker: DevBroker, backend: tuple[str, str], tmp_path: Path, whep_port: int
 ) -> None:
     base, token = backend
     port = free_udp_port()
     began = datetime.now(UTC)
-    service = ingest(mqtt_dev_broker, tmp_path, port, free=0.5)
+    service = ingest(mqtt_dev_broker, tmp_path, port, free=0.5, whep=whep_port)
     try:
         with Sender(port):
             window = {
@@ -200,12 +208,12 @@ def test_a_recorded_camera_is_indexed_and_exported_with_its_klv(
 
 
 def test_a_disk_below_its_floor_stops_recording_with_an_alert_and_live_frames_go_on(
-    mqtt_dev_broker: DevBroker, backend: tuple[str, str], tmp_path: Path
+    mqtt_dev_broker: DevBroker, backend: tuple[str, str], tmp_path: Path, whep_port: int
 ) -> None:
     base, token = backend
     port = free_udp_port()
     watcher = Watcher(mqtt_dev_broker.url).watch("uav1", "rgb")
-    service = ingest(mqtt_dev_broker, tmp_path, port, free=0.01)
+    service = ingest(mqtt_dev_broker, tmp_path, port, free=0.01, whep=whep_port)
     try:
         with Sender(port):
 

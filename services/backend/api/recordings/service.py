@@ -9,6 +9,7 @@ import uuid
 from datetime import UTC, datetime
 from typing import Any
 
+from services.backend.api.video.service import allowed
 from services.backend.api.video.upstream import Unreachable, fetch
 from services.backend.config import BackendSettings
 from services.backend.http.errors import ApiError
@@ -39,6 +40,7 @@ def _fetch(settings: BackendSettings, doc: dict[str, Any]) -> bytes:
     url = doc.get("url")
     if not url:
         raise ApiError(502, "bad_gateway", f"segment {doc['_id']} is not served by its ingest")
+    allowed(settings, url)
     token = settings.whep_upstream_token.get_secret_value() if settings.whep_upstream_token is not None else None
     try:
         reply = fetch(url, token=token, timeout_s=settings.clip_fetch_timeout_s, max_bytes=MAX_SEGMENT_BYTES)

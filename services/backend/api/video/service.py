@@ -6,7 +6,7 @@ import logging
 import re
 from urllib.parse import urljoin, urlsplit
 
-from services.backend.api.video.upstream import Reply, Unreachable, exchange
+from services.backend.api.video.upstream import NotAllowed, Reply, Unreachable, check_allowed, exchange
 from services.backend.config import BackendSettings
 from services.backend.http.errors import ApiError
 from services.backend.store import assets
@@ -18,6 +18,7 @@ logger = logging.getLogger(__name__)
 _NAME = re.compile(r"^[A-Za-z0-9_-]{1,64}$")
 _SESSION = re.compile(r"^[A-Za-z0-9_-]{1,128}$")
 TOKEN_VARIABLE = env_name(BackendSettings, "whep_upstream_token")
+ORIGINS_VARIABLE = env_name(BackendSettings, "ingest_origins")
 
 
 def endpoint(db: Db, asset: str, camera: str) -> str:
@@ -52,6 +53,7 @@ def session_of(endpoint_url: str, location: str | None) -> str:
 
 def forward(settings: BackendSettings, method: str, url: str, body: bytes | None, content_type: str | None) -> Reply:
     """One request to the upstream with the back end's token and timeout; 502 or 504 when it does not answer."""
+    allowed(settings, url)
     token = settings.whep_upstream_token.get_secret_value() if settings.whep_upstream_token is not None else None
     try:
         return exchange(
@@ -62,6 +64,16 @@ def forward(settings: BackendSettings, method: str, url: str, body: bytes | None
         if exc.timed_out:
             raise ApiError(504, "gateway_timeout", f"the video server did not answer in time ({exc})") from exc
         raise ApiError(502, "bad_gateway", "the video server is not reachable") from exc
+
+
+def allowed(settings: BackendSettings, url: str) -> None:
+    """502 (logged) unless ``url`` is on one of the back end's ``ingest_origins``: a status forged on the bus
+    cannot send the officer's video requests, or the upstream token, anywhere else."""
+    try:
+        check_allowed(url, settings.ingest_origins)
+    except NotAllowed as exc:
+        logger.warning("refused to call %s: %s (%s)", url, exc, ORIGINS_VARIABLE)
+        raise ApiError(502, "bad_gateway", "the camera's video server is not one this back end may call") from exc
 
 
 def _text(reply: Reply) -> str:

@@ -5,8 +5,11 @@ from __future__ import annotations
 import http.client
 import urllib.error
 import urllib.request
+from collections.abc import Iterable
 from dataclasses import dataclass, field
 from email.message import Message
+
+from shared.settings.endpoints import http_origin
 
 MAX_REPLY_BYTES = 256 * 1024
 """Largest reply read from an upstream (an SDP answer is a few kilobytes)."""
@@ -28,6 +31,20 @@ class Reply:
     body: bytes
     content_type: str | None
     headers: dict[str, str] = field(default_factory=dict)
+
+
+class NotAllowed(Exception):
+    """The upstream is not one of the ingest servers the back end may call (its token would go elsewhere)."""
+
+
+def check_allowed(url: str, origins: Iterable[str]) -> None:
+    """Raise :class:`NotAllowed` unless ``url`` lies on one of ``origins`` (compared as ``scheme://host:port``)."""
+    try:
+        where = http_origin(url)
+    except ValueError as exc:
+        raise NotAllowed(str(exc)) from exc
+    if where not in {http_origin(o) for o in origins}:
+        raise NotAllowed(f"{where} is not an ingest origin the back end may call")
 
 
 class _NoRedirect(urllib.request.HTTPRedirectHandler):
