@@ -63,10 +63,8 @@ def _reply(status: int, body: bytes, headers: Message) -> Reply:
     return Reply(status, body, headers.get_content_type() if headers.get("Content-Type") else None, kept)
 
 
-def fetch(url: str, *, token: str | None, timeout_s: float, max_bytes: int) -> Reply:
-    """GET ``url`` whole (a recorded segment, up to ``max_bytes``), whatever the status; raises Unreachable."""
-    headers = {"Authorization": f"Bearer {token}"} if token is not None else {}
-    request = urllib.request.Request(url, headers=headers, method="GET")
+def _send(request: urllib.request.Request, timeout_s: float, max_bytes: int) -> Reply:
+    """The reply to ``request``, whatever its status, its body up to ``max_bytes``; raises Unreachable."""
     try:
         with _OPENER.open(request, timeout=timeout_s) as response:
             body = response.read(max_bytes + 1)
@@ -82,8 +80,14 @@ def fetch(url: str, *, token: str | None, timeout_s: float, max_bytes: int) -> R
         if isinstance(exc.reason, TimeoutError):
             raise Unreachable(f"no answer within {timeout_s:g} s", timed_out=True) from exc
         raise Unreachable(str(exc.reason)) from exc
-    except (OSError, http.client.HTTPException) as exc:
+    except (OSError, http.client.HTTPException) as exc:  # reset, closed mid-reply, or not HTTP at all
         raise Unreachable(str(exc) or type(exc).__name__) from exc
+
+
+def fetch(url: str, *, token: str | None, timeout_s: float, max_bytes: int) -> Reply:
+    """GET ``url`` whole (a recorded segment, up to ``max_bytes``), whatever the status; raises Unreachable."""
+    headers = {"Authorization": f"Bearer {token}"} if token is not None else {}
+    return _send(urllib.request.Request(url, headers=headers, method="GET"), timeout_s, max_bytes)
 
 
 def exchange(
@@ -102,17 +106,4 @@ def exchange(
     if token is not None:
         headers["Authorization"] = f"Bearer {token}"
     request = urllib.request.Request(url, data=body, headers=headers, method=method)
-    try:
-        with _OPENER.open(request, timeout=timeout_s) as response:
-            return _reply(response.status, response.read(MAX_REPLY_BYTES), response.headers)
-    except urllib.error.HTTPError as exc:
-        with exc:
-            return _reply(exc.code, exc.read(MAX_REPLY_BYTES), exc.headers)
-    except TimeoutError as exc:
-        raise Unreachable(f"no answer within {timeout_s:g} s", timed_out=True) from exc
-    except urllib.error.URLError as exc:
-        if isinstance(exc.reason, TimeoutError):
-            raise Unreachable(f"no answer within {timeout_s:g} s", timed_out=True) from exc
-        raise Unreachable(str(exc.reason)) from exc
-    except (OSError, http.client.HTTPException) as exc:  # reset, closed mid-reply, or not HTTP at all
-        raise Unreachable(str(exc) or type(exc).__name__) from exc
+    return _send(request, timeout_s, MAX_REPLY_BYTES)
