@@ -14,6 +14,10 @@ import { ObstacleLayer } from "./map/obstacles.js";
 import { ZoneLayer } from "./map/zones.js";
 import { MapWorkspace } from "./map/workspace.js";
 import { Player } from "./video/player.js";
+import { ClipLoader } from "./video/clips.js";
+import { ReplayLayer } from "./map/replay.js";
+import { ReplayBar } from "./ui/replaybar.js";
+import { ReplayControl } from "./app/replay.js";
 import { StatusBar } from "./ui/statusbar.js";
 import { EventList } from "./ui/eventlist.js";
 import { AssetList } from "./ui/assetlist.js";
@@ -73,7 +77,8 @@ async function main() {
   const objects = new ObjectLayer(view, state, (id) => focus.object(id));
   const obstacles = new ObstacleLayer(view, state);
   const zones = new ZoneLayer(view, api, state, (text) => toast.show(text));
-  const events = new EventList($("events"), state, new Snapshots(api), (id) => focus.object(id));
+  const events = new EventList($("events"), state, new Snapshots(api), (id) => focus.object(id),
+    (id) => replay.replayObject(id));
   new AssetList($("assets"), state, {
     onFocus: showAsset,
     onWatch: (asset, camera) => cameraControl.watch(`${asset}/${camera}`),
@@ -89,6 +94,32 @@ async function main() {
     onPoint: (cam, pixel) => cameraControl.pointAtPixel(cam, pixel),
     onState: (cam, s) => report.video(cam.key, s),
     token: () => api.token,
+    onReplayFrame: (t) => replay.frame(t),
+    onClipEnd: () => replay.clipEnded(),
+  });
+  const replayBar = new ReplayBar($("video"), {
+    onSeek: (t) => replay.seek(t),
+    onLive: () => replay.live(),
+    onPlay: (play) => replay.setPlaying(play),
+    onWindow: () => replay.refresh(),
+  });
+  let replayShownAt = 0;
+  const replay = new ReplayControl({
+    api,
+    state,
+    clips: new ClipLoader(api),
+    player,
+    bar: replayBar,
+    layer: new ReplayLayer(view),
+    camera: () => cameraControl.selected,
+    watch: (key) => cameraControl.watch(key),
+    onReplay: (key, t) => {
+      // the status bar says which moment is replayed, a few times a second (the caption says it every frame)
+      if (t !== null && performance.now() - replayShownAt < 250) return;
+      replayShownAt = performance.now();
+      report.replay(key, t);
+    },
+    onError: (text) => toast.show(text),
   });
   const menu = new TopMenu($("top-menu"), settings, {
     camera: (key) => cameraControl.watch(key),
@@ -103,6 +134,7 @@ async function main() {
   const cameraControl = new CameraControl(state, commands, settings, {
     player,
     menu,
+    onCamera: () => replay.cameraChanged(),
     onPointMode: (on) => {
       $("map").classList.toggle("point-mode", on);
       if (on) workspace.inspector.close(); // a popup over the map would take the click meant for the camera
@@ -188,6 +220,7 @@ async function main() {
       stream.start();
       await Promise.all([workspace.load(), catchUp(api, state, { onTrack: (t) => report.track(t) })]);
       menu.showZones(await zones.enable());
+      events.showReplay(replay.enable());
       await alerts.enable();
       alerts.refreshCount();
       const lag = () => api.get("/services/status").then((s) => report.lag(s), () => {});
@@ -197,6 +230,7 @@ async function main() {
     },
     onEnd: () => {
       clearInterval(lagTimer);
+      replay.disable();
       stream.stop();
       player.select(null);
       document.body.classList.remove("ready");

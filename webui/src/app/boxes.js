@@ -21,3 +21,13 @@ export function trackItem(u) {
     : null;
   return { key: `track:${u.track_id}`, captureMs: ms(f.capture_time), item };
 }
+
+/** Overlay entry of a stored fix (GET /events, a LocalizedObject) for replay: its object's box at its frame. */
+export function fixItem(f) {
+  const text = `${f.label} ${Math.round(f.score * 100)}% #${f.object_id}`;
+  return {
+    key: `fix:${f.object_id}`,
+    captureMs: ms(f.capture_time),
+    item: { kind: f.source === "track" ? "track" : "detection", seq: f.frame_seq, boxes: [{ box: f.box, label: f.label, text }] },
+  };
+}

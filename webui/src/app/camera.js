@@ -7,13 +7,14 @@ export class CameraControl {
    * `state`: the store; `commands`: the Commands sender; `settings`: tracker and label of new tracks;
    * `player` and `menu`: the video player and top menu it drives; `onPointMode(on)`: point mode changed.
    */
-  constructor(state, commands, settings, { player, menu, onPointMode }) {
+  constructor(state, commands, settings, { player, menu, onPointMode, onCamera }) {
     this.state = state;
     this.commands = commands;
     this.settings = settings;
     this.player = player;
     this.menu = menu;
     this.onPointMode = onPointMode;
+    this.onCamera = onCamera || (() => {});
     this.current = null;
     this.chosen = false;
     this.pointing = false;
@@ -37,11 +38,14 @@ export class CameraControl {
     if (chosen) this.chosen = true;
     const [asset, camera] = (key || "").split("/");
     const info = asset ? this.state.camera(asset, camera) : null;
+    const before = this.current;
     this.current = info ? { asset, camera } : null;
     this.menu.setCameras(this.state.cameras(), this.current ? key : "");
     this.player.select(this.current ? asset : null, camera, info);
     const a = this.current && this.state.getAsset(asset);
     if (a && a.telemetry && a.telemetry.camera) this.menu.setZoom(a.telemetry.camera.zoom);
+    const same = before && this.current && before.asset === asset && before.camera === camera;
+    if (!same) this.onCamera(this.current);
   }
 
   /** Show the camera after the current one (in the store's order), wrapping around. */

@@ -104,6 +104,12 @@ export class StatusReport {
     this.bar.set("video", s === "playing" ? "ok" : s === "retrying" ? "alert" : "info", `Video ${key}: ${s}`);
   }
 
+  /** Replay of camera `key` at capture time `t` (the video box says REPLAY and the time); null: live again. */
+  replay(key, t) {
+    if (t === null) return;
+    this.bar.set("video", "warn", `Video ${key}: REPLAY ${new Date(t).toISOString().slice(11, 19)} UTC`);
+  }
+
   alerts(open) {
     this.bar.set("alerts", open ? "alert" : "ok", open ? `${open} alert${open > 1 ? "s" : ""}` : "No alerts");
   }

@@ -1,6 +1,7 @@
 // The event list: one row per object (track), updated in place, newest first: class, camera, first and last
 // seen with the duration, position with its error, speed and heading, the back end's phase (new, update,
-// end), snapshot. Filters by class, asset, time and whether ended objects show; click to focus.
+// end), snapshot. Filters by class, asset, time and whether ended objects show; click to focus; a Replay button
+// (where the back end records) replays the object's camera from when it was first seen.
 
 import { el, setText } from "../core/dom.js";
 import { age, clock, heading, speed } from "../core/format.js";
@@ -23,10 +24,13 @@ export function duration(dt) {
 }
 
 export class EventList {
-  constructor(root, state, snapshots, onFocus) {
+  /** `onFocus(id)`: a row was clicked; `onReplay(id)`: its Replay button was (shown once `showReplay(true)`). */
+  constructor(root, state, snapshots, onFocus, onReplay) {
     this.state = state;
     this.snapshots = snapshots;
     this.onFocus = onFocus;
+    this.onReplay = onReplay;
+    this.replayable = false;
     this.rows = new Map();
     this.selected = null;
     this.pending = false;
@@ -98,8 +102,15 @@ export class EventList {
     const seen = el("span", { class: "ev-seen" });
     const pos = positionNode(o.fix.position.lat, o.fix.position.lon);
     const when = el("time", { class: "ev-time" });
+    const replay = el("button", { class: "ev-replay", text: "Replay", attrs: { type: "button", hidden: !this.replayable,
+      title: "Replay its camera from when it was first seen" } });
+    replay.addEventListener("click", (ev) => {
+      ev.stopPropagation();
+      this.select(o.id, false);
+      this.onReplay(o.id);
+    });
     const li = el("li", { class: "event", attrs: { tabindex: "-1", "data-id": o.id } }, thumb, glyph,
-      el("div", { class: "ev-body" }, el("div", {}, title, phase), meta, seen, pos), when);
+      el("div", { class: "ev-body" }, el("div", {}, title, phase), meta, seen, pos), el("div", { class: "ev-side" }, when, replay));
     li.addEventListener("click", () => this.select(o.id, true));
     if (this.snapshots.available && o.fix.snapshot !== false) this.snapshots.show(o.id, thumb);
     return { li, title, phase, meta, seen, pos, when };
@@ -125,6 +136,7 @@ export class EventList {
     setText(r.meta, [`${f.asset}/${f.camera}`, `\u00b1${f.uncertainty.ce90_m.toFixed(0)} m`, motion].filter(Boolean)
       .join(" \u00b7 "));
     const firstMs = ev ? Date.parse(ev.first_seen) : o.firstMs;
+    if (Number.isFinite(firstMs)) r.li.dataset.firstSeen = new Date(firstMs).toISOString();
     setText(r.seen, `${clock(firstMs)}\u2013${clock(o.lastMs)} (${duration(o.lastMs - firstMs)})`);
     setPosition(r.pos, f.position.lat, f.position.lon);
     setText(r.when, clock(o.lastMs));
@@ -187,6 +199,12 @@ export class EventList {
 
   focusSelected() {
     if (this.selected) this.onFocus(this.selected);
+  }
+
+  /** Show the rows' Replay buttons (the back end records and serves clips). */
+  showReplay(on) {
+    this.replayable = on;
+    for (const b of this.list.querySelectorAll(".ev-replay")) b.hidden = !on;
   }
 
   focusFilter() {

@@ -1,4 +1,5 @@
-// The video player: WHEP video, the box overlay synced to frames by capture time, box drawing and clicks.
+// The video player: WHEP video or a recorded clip (replay), the box overlay synced to frames by capture time,
+// box drawing and clicks.
 
 import { BoxTimeline } from "../core/timeline.js";
 import { BoxLag } from "../core/boxlag.js";
@@ -6,11 +7,19 @@ import { contentRect, dragToBox, toDisplay, toImage } from "../core/scale.js";
 import { backoff } from "../core/sse.js";
 import { el, setText } from "../core/dom.js";
 import { WhepSession } from "./whep.js";
+import { clearClip, showClip } from "./playback.js";
 
 const COLOURS = { person: "#ffb020", vehicle: "#3fb6ff", vessel: "#38e0b0", unknown: "#d0d6de" };
 const TRACK_COLOUR = "#ff4f6d";
 const DRAG_PX = 6;
 const DELAY_STEP_MS = 100;
+/** Replay's boxes: a clip's worth of fixes per object (30 s at 5 frames/s, with room). */
+const REPLAY_BOXES = { horizonMs: Infinity, maxPerKey: 4000, maxKeys: 512 };
+
+/** "12:03:45.120" (UTC) of epoch ms `t`: the replayed frame's capture time as the caption shows it. */
+export function replayClock(t) {
+  return new Date(t).toISOString().slice(11, 23);
+}
 
 /** The camera's WHEP endpoint on this origin: the back end proxies it to the ingest that serves the camera. */
 export function whepPath(asset, camera) {
@@ -18,13 +27,18 @@ export function whepPath(asset, camera) {
 }
 
 export class Player {
-  /** `token()`: the session's bearer token, sent with the WHEP requests like every API call. */
-  constructor(root, settings, { onBox, onPoint, onState, token }) {
+  /**
+   * `token()`: the session's bearer token, sent with the WHEP requests like every API call;
+   * `onReplayFrame(captureMs)`: a replayed frame is shown; `onClipEnd()`: the replayed clip played to its end.
+   */
+  constructor(root, settings, { onBox, onPoint, onState, token, onReplayFrame, onClipEnd }) {
     this.settings = settings;
     this.token = token || (() => null);
     this.onBox = onBox;
     this.onPoint = onPoint;
     this.onState = onState || (() => {});
+    this.onReplayFrame = onReplayFrame || (() => {});
+    this.onClipEnd = onClipEnd || (() => {});
     this.video = el("video", { class: "video", attrs: { autoplay: true, muted: true, playsinline: true } });
     this.video.muted = true;
     // The canvas's fallback content names what is drawn on it (for assistive technology and automation).
@@ -34,6 +48,11 @@ export class Player {
     this.root = el("div", { class: "player" }, this.video, this.canvas, this.caption);
     root.append(this.root);
     this.timeline = new BoxTimeline();
+    this.replayBoxes = new BoxTimeline(REPLAY_BOXES);
+    this.clip = null;
+    this.video.addEventListener("ended", () => {
+      if (this.clip) this.onClipEnd();
+    });
     this.lag = new BoxLag();
     this.delayMs = settings.get("videoDelayMs");
     this.current = null;
@@ -63,6 +82,7 @@ export class Player {
       return;
     }
     await this.leave();
+    this.endReplay();
     this.timeline.clear();
     this.lag.clear();
     this.delayMs = this.settings.get("videoDelayMs");
@@ -80,7 +100,7 @@ export class Player {
     if (!this.current) return;
     const urlChanged = info.whep_url !== (this.current.info && this.current.info.whep_url);
     this.current.info = info;
-    if (urlChanged) {
+    if (urlChanged && !this.clip) {
       this.leave().then(() => this.connect());
     }
   }
@@ -138,6 +158,74 @@ export class Player {
     this.video.srcObject = null;
     this.frameMs = NaN;
     if (old) await old.stop();
+  }
+
+  /** Whether a recorded clip is shown instead of live video. */
+  get replaying() {
+    return Boolean(this.clip);
+  }
+
+  /**
+   * Replay: show `clip` (video/clips.js: {url, clock}) of the shown camera at capture time `atMs`, playing or
+   * held on that frame; live video stops until `live()`. Rejects when the clip cannot be played.
+   */
+  async replayClip(clip, atMs, play) {
+    const cur = this.current;
+    if (!cur) return;
+    if (!this.clip) await this.leave();
+    this.clip = clip;
+    this.frameMs = atMs;
+    this.video.dataset.clipStart = new Date(clip.clock.startMs).toISOString();
+    this.root.classList.add("replay");
+    this.onState(cur, "replay");
+    await showClip(this.video, clip, atMs, play);
+    if (this.clip === clip) this.replayFrame(clip.clock.captureMs(this.video.currentTime));
+  }
+
+  /** Boxes of the replayed range: `entries` [{key, captureMs, item}] as `addBox` takes them. */
+  setReplayBoxes(entries) {
+    this.replayBoxes.clear();
+    for (const e of entries) this.replayBoxes.add(e.key, e.captureMs, e.item);
+  }
+
+  /** Play or hold the replayed clip. */
+  setPlaying(play) {
+    if (!this.clip) return;
+    if (play) this.video.play().catch(() => {});
+    else this.video.pause();
+  }
+
+  get paused() {
+    return this.video.paused;
+  }
+
+  /** Back to the live video of the shown camera. */
+  async live() {
+    if (!this.clip) return;
+    this.endReplay();
+    this.timeline.clear();
+    this.failures = 0;
+    await this.connect();
+  }
+
+  endReplay() {
+    if (!this.clip) return;
+    this.clip = null;
+    clearClip(this.video);
+    delete this.video.dataset.clipStart;
+    delete this.caption.dataset.captureTime;
+    this.replayBoxes.clear();
+    this.root.classList.remove("replay");
+  }
+
+  /** A replayed frame captured at `t` is on screen: caption, boxes, and the controller told. */
+  replayFrame(t) {
+    this.frameMs = t;
+    this.lastFrameAt = performance.now();
+    setText(this.caption, `REPLAY ${this.current.key} ${replayClock(t)}`);
+    this.caption.dataset.captureTime = new Date(t).toISOString();
+    this.draw(t);
+    this.onReplayFrame(t);
   }
 
   /**
@@ -207,7 +295,7 @@ export class Player {
       return { x: ev.clientX - r.left, y: ev.clientY - r.top };
     };
     this.canvas.addEventListener("pointerdown", (ev) => {
-      if (!this.canCommand || !this.current || ev.button !== 0) return;
+      if (!this.canCommand || !this.current || this.clip || ev.button !== 0) return;
       this.canvas.setPointerCapture(ev.pointerId);
       this.drag = { a: pos(ev), b: pos(ev) };
     });
@@ -253,15 +341,21 @@ export class Player {
 
   loop() {
     const onFrame = (now, metadata) => {
+      this.video.requestVideoFrameCallback(onFrame);
+      if (this.clip) {
+        this.replayFrame(this.clip.clock.captureMs(metadata.mediaTime));
+        return;
+      }
       this.frameMs = this.frameTime(now, metadata);
       this.lastFrameAt = performance.now();
       this.draw(this.frameMs);
-      this.video.requestVideoFrameCallback(onFrame);
     };
     if ("requestVideoFrameCallback" in HTMLVideoElement.prototype) this.video.requestVideoFrameCallback(onFrame);
     const tick = () => {
-      // no frame for a while (no video, or a stalled stream): draw against the wall clock so boxes still show
-      if (performance.now() - this.lastFrameAt > 500) this.draw(Date.now() - this.delayMs);
+      // no frame for a while (no video, or a stalled stream): draw against the wall clock so boxes still show;
+      // a replay held on a frame keeps that frame's boxes
+      if (this.clip) this.draw(this.frameMs);
+      else if (performance.now() - this.lastFrameAt > 500) this.draw(Date.now() - this.delayMs);
       else if (this.drag) this.draw(this.frameMs);
       this.timeline.prune(Date.now());
       requestAnimationFrame(tick);
@@ -283,7 +377,8 @@ export class Player {
     const hold = this.settings.get("boxHoldMs");
     const shown = [];
     let seq = null;
-    for (const e of this.timeline.at(frameMs, hold, this.settings.get("boxLeadMs"))) {
+    const boxes = this.clip ? this.replayBoxes : this.timeline;
+    for (const e of boxes.at(frameMs, hold, this.settings.get("boxLeadMs"))) {
       const track = e.item.kind === "track";
       for (const b of e.item.boxes) {
         const d = toDisplay(b.box, rect, f.w, f.h);
