@@ -7,23 +7,34 @@ recorder writes its 10 s segments into a temporary folder on this machine's disk
 process's CPU time from the first offer until the recorder has closed its last segment (the offers and the
 recorder's thread together); ``record_cpu_share_per_camera`` is that over the seconds of video recorded: the
 share of one core a camera's recording takes. ``offer_us_p99``: the capture thread's cost of one offer.
-There is no replay in the workstation yet, so no ``seek_ms_p95``.
 
-Run: .venv/bin/python -m bench.recording            (60 s of video)
-     .venv/bin/python -m bench.recording --quick    (10 s of video)
+Then replay (``seek_ms_*``, goal p95 < 500 ms): the recorded segments are served over HTTP as ingest serves
+them and announced to a real back end (Mosquitto, nx-27017) with an object event for each seek, its first
+sighting inside the recording; the workstation (webui/dist) in headless Chromium, logged in as an officer, has
+each event row's Replay button clicked in turn. ``seek_ms`` is from the click to the replayed first-seen frame
+presented (``requestVideoFrameCallback`` after the video's seek, its ``expectedDisplayTime``): the clip (30 s
+from 3 s before) fetched, cut and remuxed by the back end from the segments, its boxes and objects fetched,
+loaded into the video element and seeked. The quick mode replays 3 events, the full one 20.
+
+Run: .venv/bin/python -m bench.recording            (60 s of video, 20 seeks)
+     .venv/bin/python -m bench.recording --quick    (10 s of video, 3 seeks)
 """
 
 from __future__ import annotations
 
 import argparse
+import functools
 import io
 import json
 import logging
 import sys
 import tempfile
+import threading
 import time
 from datetime import UTC, datetime, timedelta
+from http.server import SimpleHTTPRequestHandler, ThreadingHTTPServer
 from pathlib import Path
+from typing import Any
 
 ROOT = Path(__file__).resolve().parents[1]
 if str(ROOT) not in sys.path:
@@ -31,10 +42,18 @@ if str(ROOT) not in sys.path:
 
 import numpy as np  # noqa: E402
 
+from bench.support.backend import OFFICER, WEBUI_DIST, served_backend  # noqa: E402
+from bench.support.browser import headless_chromium  # noqa: E402
+from bench.support.polling import wait_until  # noqa: E402
+from bench.support.servers import servers  # noqa: E402
 from services.ingest.assets import RecordingConfig  # noqa: E402
 from services.ingest.recorder.files import CameraFolder  # noqa: E402
 from services.ingest.recorder.recorder import CameraRecorder  # noqa: E402
-from shared.contracts.recordings import RecordingSegment, SegmentChange  # noqa: E402
+from shared.contracts import topics  # noqa: E402
+from shared.contracts.assets import AssetKind, AssetStatus, Availability, CameraInfo, StreamState  # noqa: E402
+from shared.contracts.common import GeoPosition, ObjectClass  # noqa: E402
+from shared.contracts.events import ClassVote, EventPhase, ObjectEvent, Sighting, TrajectoryPoint  # noqa: E402
+from shared.contracts.recordings import RecordingSegment, RecordingState, SegmentChange  # noqa: E402
 from shared.media.h264 import CLOCK_RATE, H264Settings, starts_stream  # noqa: E402
 from shared.media.mpegts import START_PTS, KlvUnit, TsReader, TsWriter  # noqa: E402
 from shared.protocols.sample import to_unix_us  # noqa: E402
@@ -53,9 +72,37 @@ KEYS = (
     "record_cpu_share_per_camera",
     "goal_share",
     "offer_us_p99",
+    "seeks",
+    "seek_ms_p50",
+    "seek_ms_p95",
+    "seek_ms_max",
+    "goal_seek_ms",
 )
 WIDTH, HEIGHT, FPS, BITRATE = 1280, 720, 30.0, 2500
 GOAL = 0.02
+GOAL_SEEK_MS = 500.0
+ASSET, CAMERA = "uav1", "rgb"
+LEAD_S = 3.0
+"""The workstation replays an event from this long before its first sighting (webui/src/app/replay.js)."""
+OBSERVER = """() => {
+  const v = document.querySelector("video.video");
+  const out = { frames: [] };
+  window.inusSeeks = out;
+  let armed = null;
+  document.addEventListener("click", (ev) => {
+    if (ev.target.closest(".ev-replay")) armed = { at: performance.now(), seeked: false };
+  }, true);
+  v.addEventListener("seeked", () => { if (armed) armed.seeked = true; });
+  const onFrame = (now, m) => {
+    if (armed && armed.seeked && v.dataset.clipStart) {
+      out.frames.push(m.expectedDisplayTime - armed.at);
+      armed = null;
+    }
+    v.requestVideoFrameCallback(onFrame);
+  };
+  v.requestVideoFrameCallback(onFrame);
+}"""
+"""Stamps, for each Replay click, the first frame presented after the video's seek (ms after the click)."""
 
 
 def make_stream(seconds: float, t0: datetime) -> bytes:
@@ -76,8 +123,8 @@ def make_stream(seconds: float, t0: datetime) -> bytes:
     return out.getvalue()
 
 
-def run(seconds: float) -> dict[str, object]:
-    """Record ``seconds`` of video and measure the CPU it took."""
+def run(seconds: float, seeks: int) -> dict[str, object]:
+    """Record ``seconds`` of video and measure the CPU it took; then replay ``seeks`` events from it."""
     t0 = datetime.now(UTC).replace(microsecond=0)
     reader = TsReader(io.BytesIO(make_stream(seconds, t0)))
     units = list(reader)
@@ -102,7 +149,8 @@ def run(seconds: float) -> dict[str, object]:
             offers.append(time.perf_counter() - began)
         recorder.stop(timeout=120)
         cpu = time.process_time() - cpu0
-    closed = [m for m in announced if m.change is SegmentChange.CLOSED]
+        closed = [m for m in announced if m.change is SegmentChange.CLOSED]
+        seek_ms = replay_seeks(Path(tmp), closed, t0, seconds, seeks)
     return {
         "quick": seconds < 60,
         "video_s": seconds,
@@ -116,15 +164,126 @@ def run(seconds: float) -> dict[str, object]:
         "record_cpu_share_per_camera": round(cpu / seconds, 4),
         "goal_share": GOAL,
         "offer_us_p99": round(float(np.percentile(offers, 99)) * 1e6, 1),
+        "seeks": len(seek_ms),
+        "seek_ms_p50": round(float(np.percentile(seek_ms, 50)), 1),
+        "seek_ms_p95": round(float(np.percentile(seek_ms, 95)), 1),
+        "seek_ms_max": round(max(seek_ms), 1),
+        "goal_seek_ms": GOAL_SEEK_MS,
     }
+
+
+@functools.cache
+def _quiet_handler(directory: str) -> type[SimpleHTTPRequestHandler]:
+    class Handler(SimpleHTTPRequestHandler):
+        def __init__(self, *args: Any, **kwargs: Any) -> None:
+            super().__init__(*args, directory=directory, **kwargs)
+
+        def log_message(self, format: str, *args: Any) -> None:
+            return
+
+    return Handler
+
+
+def _event(k: int, first: datetime) -> ObjectEvent:
+    """An object of the recorded camera first seen at ``first``."""
+    now = datetime.now(UTC)
+    where = GeoPosition(lat=38.0, lon=23.7, alt_m=0.0)
+    return ObjectEvent(
+        id=f"bench-seek-{k}",
+        timestamp=now,
+        event_id=f"bench-seek-{k}",
+        phase=EventPhase.UPDATE,
+        object_id=f"bench-{k}",
+        asset=ASSET,
+        camera=CAMERA,
+        label=ObjectClass.PERSON,
+        votes=[ClassVote(label=ObjectClass.PERSON, votes=2)],
+        first_seen=first,
+        last_seen=first + timedelta(seconds=1),
+        fixes=2,
+        best_score=0.9,
+        best_frame_seq=0,
+        sightings=[Sighting(asset=ASSET, camera=CAMERA)],
+        position=where,
+        ce90_m=2.0,
+        le90_m=1.0,
+        trajectory=[TrajectoryPoint(time=first, lat=where.lat, lon=where.lon, ce90_m=2.0)],
+    )
+
+
+def replay_seeks(folder: Path, closed: list[RecordingSegment], t0: datetime, seconds: float, seeks: int) -> list[float]:
+    """Serve the segments, announce them and ``seeks`` object events to a back end, click each one's Replay in
+    the workstation: the click-to-first-replayed-frame times (ms)."""
+    if not (WEBUI_DIST / "index.html").is_file():
+        raise SystemExit("webui/dist is not built: run `make webui`")
+    files = ThreadingHTTPServer(("127.0.0.1", 0), _quiet_handler(str(folder)))
+    threading.Thread(target=files.serve_forever, daemon=True).start()
+    base = f"http://127.0.0.1:{files.server_address[1]}"
+    span = seconds - LEAD_S - 2.0
+    firsts = [t0 + timedelta(seconds=LEAD_S + 0.5 + span * (k + 0.5) / seeks) for k in range(seeks)]
+    try:
+        with (
+            tempfile.TemporaryDirectory(prefix="inus-bench-replay-") as work,
+            servers(Path(work)) as (mqtt_url, mongo_uri, _server),
+            served_backend(mqtt_url, mongo_uri) as backend,
+        ):
+            camera = CameraInfo(
+                camera=CAMERA, width=WIDTH, height=HEIGHT, stream=StreamState.OK, recording=RecordingState.RECORDING
+            )
+            status = AssetStatus(
+                id="bench-status",
+                timestamp=datetime.now(UTC),
+                asset=ASSET,
+                kind=AssetKind.UAV,
+                state=Availability.ONLINE,
+                cameras=[camera],
+            )
+            backend.publish(topics.asset_status(ASSET), status)
+            for m in closed:
+                backend.publish(topics.recordings(ASSET, CAMERA), m.model_copy(update={"url": f"{base}/{m.path}"}))
+            for k, first in enumerate(firsts):
+                backend.publish(topics.object_events(ASSET, CAMERA), _event(k, first))
+            return _click_replays(backend.url, len(firsts))
+    finally:
+        files.shutdown()
+        files.server_close()
+
+
+def _replayed(page: Any, n: int) -> bool:
+    """Whether the observer has stamped ``n`` replayed frames."""
+    return bool(page.evaluate("window.inusSeeks.frames.length") >= n)
+
+
+def _click_replays(url: str, count: int) -> list[float]:
+    user, password = OFFICER
+    with headless_chromium() as browser:
+        page = browser.new_page(viewport={"width": 1600, "height": 900})
+        page.goto(url + "/")
+        page.fill("#login-user", user)
+        page.fill("#login-pass", password)
+        page.click("#login-submit")
+        page.wait_for_selector("body.ready", timeout=60_000)
+        page.evaluate(OBSERVER)
+        out: list[float] = []
+        for k in range(count):
+            button = f"#event-list li[data-id='bench-{k}'] .ev-replay"
+            page.wait_for_selector(button, timeout=30_000)
+            page.click(button)
+            shown = functools.partial(_replayed, page, k + 1)
+            if not wait_until(shown, timeout=30):
+                raise RuntimeError(
+                    f"replay {k}: no replayed frame within 30 s; page says {page.inner_text('.video-caption')}"
+                )
+            out.append(float(page.evaluate(f"window.inusSeeks.frames[{k}]")))
+        return out
 
 
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--quick", action="store_true", help="10 s of video instead of 60 s")
+    parser.add_argument("--quick", action="store_true", help="10 s of video and 3 seeks instead of 60 s and 20")
     args = parser.parse_args()
     logging.basicConfig(level=logging.WARNING)
-    print(json.dumps(run(10.0 if args.quick else 60.0)))
+    print(json.dumps(run(10.0, 3) if args.quick else run(60.0, 20)))
     return 0
 
 

@@ -36,6 +36,7 @@ function firstFrameTime(video, waitMs) {
  */
 export async function showClip(video, clip, atMs, play, timeoutMs = 10000) {
   video.srcObject = null;
+  video.autoplay = false; // a held replay stays held
   video.src = clip.url;
   await once(video, "loadeddata", timeoutMs);
   clip.clock.firstMediaS = await firstFrameTime(video, 300);
@@ -54,4 +55,5 @@ export function clearClip(video) {
   video.pause();
   video.removeAttribute("src");
   video.load();
+  video.autoplay = true; // live video plays as it comes
 }

@@ -50,6 +50,7 @@ export class Player {
     this.timeline = new BoxTimeline();
     this.replayBoxes = new BoxTimeline(REPLAY_BOXES);
     this.clip = null;
+    this.clipReady = false;
     this.video.addEventListener("ended", () => {
       if (this.clip) this.onClipEnd();
     });
@@ -174,12 +175,16 @@ export class Player {
     if (!cur) return;
     if (!this.clip) await this.leave();
     this.clip = clip;
+    this.clipReady = false;
     this.frameMs = atMs;
+    setText(this.caption, `REPLAY ${cur.key}: loading\u2026`);
     this.video.dataset.clipStart = new Date(clip.clock.startMs).toISOString();
     this.root.classList.add("replay");
     this.onState(cur, "replay");
     await showClip(this.video, clip, atMs, play);
-    if (this.clip === clip) this.replayFrame(clip.clock.captureMs(this.video.currentTime));
+    if (this.clip !== clip) return;
+    this.clipReady = true;
+    this.replayFrame(clip.clock.captureMs(this.video.currentTime));
   }
 
   /** Boxes of the replayed range: `entries` [{key, captureMs, item}] as `addBox` takes them. */
@@ -343,7 +348,7 @@ export class Player {
     const onFrame = (now, metadata) => {
       this.video.requestVideoFrameCallback(onFrame);
       if (this.clip) {
-        this.replayFrame(this.clip.clock.captureMs(metadata.mediaTime));
+        if (this.clipReady) this.replayFrame(this.clip.clock.captureMs(metadata.mediaTime));
         return;
       }
       this.frameMs = this.frameTime(now, metadata);
