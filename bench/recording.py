@@ -9,10 +9,11 @@ recorder's thread together); ``record_cpu_share_per_camera`` is that over the se
 share of one core a camera's recording takes. ``offer_us_p99``: the capture thread's cost of one offer.
 
 Then replay (``seek_ms_*``, goal p95 < 500 ms): the recorded segments are served over HTTP as ingest serves
-them and announced to a real back end (Mosquitto, nx-27017) with an object event for each seek, its first
+them and announced to a real back end (Mosquitto, nx-27017) with a tracked object's fixes for each seek, its first
 sighting inside the recording; the workstation (webui/dist) in headless Chromium, logged in as an officer, has
 each event row's Replay button clicked in turn. ``seek_ms`` is from the click to the replayed first-seen frame
-presented (``requestVideoFrameCallback`` after the video's seek, its ``expectedDisplayTime``): the clip (30 s
+presented (the first ``requestVideoFrameCallback`` frame at the time the video seeks to, its
+``expectedDisplayTime``): the clip (30 s
 from 3 s before) fetched, cut and remuxed by the back end from the segments, its boxes and objects fetched,
 loaded into the video element and seeked. The quick mode replays 3 events, the full one 20.
 
@@ -51,9 +52,10 @@ from services.ingest.recorder.files import CameraFolder  # noqa: E402
 from services.ingest.recorder.recorder import CameraRecorder  # noqa: E402
 from shared.contracts import topics  # noqa: E402
 from shared.contracts.assets import AssetKind, AssetStatus, Availability, CameraInfo, StreamState  # noqa: E402
-from shared.contracts.common import GeoPosition, ObjectClass  # noqa: E402
-from shared.contracts.events import ClassVote, EventPhase, ObjectEvent, Sighting, TrajectoryPoint  # noqa: E402
+from shared.contracts.examples import EXAMPLES  # noqa: E402
+from shared.contracts.localization import LocalizedObject  # noqa: E402
 from shared.contracts.recordings import RecordingSegment, RecordingState, SegmentChange  # noqa: E402
+from shared.contracts.topics import TopicKind  # noqa: E402
 from shared.media.h264 import CLOCK_RATE, H264Settings, starts_stream  # noqa: E402
 from shared.media.mpegts import START_PTS, KlvUnit, TsReader, TsWriter  # noqa: E402
 from shared.protocols.sample import to_unix_us  # noqa: E402
@@ -90,11 +92,11 @@ OBSERVER = """() => {
   window.inusSeeks = out;
   let armed = null;
   document.addEventListener("click", (ev) => {
-    if (ev.target.closest(".ev-replay")) armed = { at: performance.now(), seeked: false };
+    if (ev.target.closest(".ev-replay")) armed = { at: performance.now(), target: null };
   }, true);
-  v.addEventListener("seeked", () => { if (armed) armed.seeked = true; });
+  v.addEventListener("seeking", () => { if (armed) armed.target = v.currentTime; });
   const onFrame = (now, m) => {
-    if (armed && armed.seeked && v.dataset.clipStart) {
+    if (armed && armed.target !== null && m.mediaTime <= armed.target + 1e-3 && armed.target - m.mediaTime < 0.05) {
       out.frames.push(m.expectedDisplayTime - armed.at);
       armed = null;
     }
@@ -102,7 +104,7 @@ OBSERVER = """() => {
   };
   v.requestVideoFrameCallback(onFrame);
 }"""
-"""Stamps, for each Replay click, the first frame presented after the video's seek (ms after the click)."""
+"""Stamps, for each Replay click, the first frame presented at the time the video seeks to (ms after the click)."""
 
 
 def make_stream(seconds: float, t0: datetime) -> bytes:
@@ -184,31 +186,24 @@ def _quiet_handler(directory: str) -> type[SimpleHTTPRequestHandler]:
     return Handler
 
 
-def _event(k: int, first: datetime) -> ObjectEvent:
-    """An object of the recorded camera first seen at ``first``."""
-    now = datetime.now(UTC)
-    where = GeoPosition(lat=38.0, lon=23.7, alt_m=0.0)
-    return ObjectEvent(
-        id=f"bench-seek-{k}",
-        timestamp=now,
-        event_id=f"bench-seek-{k}",
-        phase=EventPhase.UPDATE,
-        object_id=f"bench-{k}",
-        asset=ASSET,
-        camera=CAMERA,
-        label=ObjectClass.PERSON,
-        votes=[ClassVote(label=ObjectClass.PERSON, votes=2)],
-        first_seen=first,
-        last_seen=first + timedelta(seconds=1),
-        fixes=2,
-        best_score=0.9,
-        best_frame_seq=0,
-        sightings=[Sighting(asset=ASSET, camera=CAMERA)],
-        position=where,
-        ce90_m=2.0,
-        le90_m=1.0,
-        trajectory=[TrajectoryPoint(time=first, lat=where.lat, lon=where.lon, ce90_m=2.0)],
-    )
+def _fixes(k: int, first: datetime) -> list[LocalizedObject]:
+    """Two fixes of a tracked object of the recorded camera, the first at ``first``: the back end makes its event."""
+    example = EXAMPLES[TopicKind.LOCALIZED]
+    assert isinstance(example, LocalizedObject)
+    return [
+        example.model_copy(
+            update={
+                "id": f"bench-seek-{k}-{n}",
+                "timestamp": datetime.now(UTC),
+                "object_id": f"bench-{k}",
+                "asset": ASSET,
+                "camera": CAMERA,
+                "frame_seq": n,
+                "capture_time": first + timedelta(seconds=0.2 * n),
+            }
+        )
+        for n in range(2)
+    ]
 
 
 def replay_seeks(folder: Path, closed: list[RecordingSegment], t0: datetime, seconds: float, seeks: int) -> list[float]:
@@ -242,7 +237,8 @@ def replay_seeks(folder: Path, closed: list[RecordingSegment], t0: datetime, sec
             for m in closed:
                 backend.publish(topics.recordings(ASSET, CAMERA), m.model_copy(update={"url": f"{base}/{m.path}"}))
             for k, first in enumerate(firsts):
-                backend.publish(topics.object_events(ASSET, CAMERA), _event(k, first))
+                for fix in _fixes(k, first):
+                    backend.publish(topics.localized(ASSET, CAMERA), fix)
             return _click_replays(backend.url, len(firsts))
     finally:
         files.shutdown()
@@ -263,6 +259,7 @@ def _click_replays(url: str, count: int) -> list[float]:
         page.fill("#login-pass", password)
         page.click("#login-submit")
         page.wait_for_selector("body.ready", timeout=60_000)
+        page.check("#filter-ended")  # the bench's objects end (no new fixes) before their rows are clicked
         page.evaluate(OBSERVER)
         out: list[float] = []
         for k in range(count):

@@ -5,7 +5,7 @@ import assert from "node:assert/strict";
 import {
   ClipClock, TimeWindow, clipRange, nextClipRange, objectPaths, playableFrom, positionAt, prefetchDue, recordedSpans,
 } from "../src/core/replaytime.js";
-import { CLIP_MS, EVENT_LEAD_MS, PREFETCH_MS, ReplayControl } from "../src/app/replay.js";
+import { CLIP_MS, EVENT_LEAD_MS, FIRST_CLIP_MS, PREFETCH_MS, ReplayControl } from "../src/app/replay.js";
 import { fixItem } from "../src/app/boxes.js";
 import { State } from "../src/core/state.js";
 
@@ -146,7 +146,7 @@ test("replay from an event fetches its clip from the lead before and holds on th
     first_seen: iso(T0 + 1234), last_seen: iso(T0 + 9000), phase: "update", trajectory: [], position: { lat: 0, lon: 0 },
     ce90_m: 1, le90_m: 1 });
   await control.replayObject("t-1");
-  assert.deepEqual(fetched, [[T0 + 1234 - EVENT_LEAD_MS, T0 + 1234 + CLIP_MS]]);
+  assert.deepEqual(fetched, [[T0 + 1234 - EVENT_LEAD_MS, T0 + 1234 + FIRST_CLIP_MS]]);
   assert.deepEqual(shown, [{ url: "blob:1", atMs: T0 + 1234, play: false }]);
   assert.equal(player.boxes[0].key, "fix:t-1");
 });
@@ -154,18 +154,22 @@ test("replay from an event fetches its clip from the lead before and holds on th
 test("the next clip is fetched before this one ends and plays on from the frame after the last shown", async () => {
   const { control, fetched, shown, released, player } = rig();
   await control.seek(T0);
-  assert.deepEqual(fetched, [[T0, T0 + CLIP_MS]]);
-  control.frame(T0 + 5000);
-  assert.equal(fetched.length, 1, "not yet");
-  control.frame(T0 + CLIP_MS - PREFETCH_MS);
-  control.frame(T0 + CLIP_MS - PREFETCH_MS + 40);
+  assert.deepEqual(fetched, [[T0, T0 + FIRST_CLIP_MS]], "a short first clip, so its frame shows soon");
+  control.frame(T0);
+  control.frame(T0 + 40);
   await control.loadingNext;
-  assert.deepEqual(fetched[1], [T0 + CLIP_MS, T0 + 2 * CLIP_MS], "fetched once, from where the first ends");
-  assert.equal(fetched.length, 2);
-  player.frameMs = T0 + CLIP_MS - 33;
+  assert.deepEqual(fetched, [[T0, T0 + FIRST_CLIP_MS], [T0 + FIRST_CLIP_MS, T0 + FIRST_CLIP_MS + CLIP_MS]],
+    "the next one at once (the first is shorter than the prefetch margin), once");
+  player.frameMs = T0 + FIRST_CLIP_MS - 33;
   await control.clipEnded();
-  assert.deepEqual(shown[1], { url: "blob:2", atMs: T0 + CLIP_MS - 32, play: true });
+  assert.deepEqual(shown[1], { url: "blob:2", atMs: T0 + FIRST_CLIP_MS - 32, play: true });
   assert.deepEqual(released, ["blob:1"], "the clip played is freed");
+  const second = T0 + FIRST_CLIP_MS;
+  control.frame(second + CLIP_MS - PREFETCH_MS - 100);
+  assert.equal(fetched.length, 2, "not yet: more than the margin left");
+  control.frame(second + CLIP_MS - PREFETCH_MS);
+  await control.loadingNext;
+  assert.deepEqual(fetched[2], [second + CLIP_MS, second + 2 * CLIP_MS], "from where the second was asked to end");
 });
 
 test("a replay with nothing recorded after it stops at the clip's end; Live drops the clips", async () => {
@@ -174,7 +178,7 @@ test("a replay with nothing recorded after it stops at the clip's end; Live drop
   r.control.clips.fetch = async () => {
     throw new Error("nothing of uav1/rgb was recorded in that range");
   };
-  r.control.frame(T0 + CLIP_MS - 1000);
+  r.control.frame(T0 + FIRST_CLIP_MS - 1000);
   await r.control.loadingNext;
   await r.control.clipEnded();
   assert.deepEqual(r.modes.at(-1), [true, false]);

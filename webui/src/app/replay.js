@@ -11,8 +11,11 @@ import { fixItem } from "./boxes.js";
 
 /** Replay from an event starts this long before the object was first seen (ms), and shows the first-seen frame. */
 export const EVENT_LEAD_MS = 3000;
-/** Length of each clip fetched (ms). */
+/** Length of each clip fetched (ms); the first from a chosen time is shorter, so its frame shows sooner. */
 export const CLIP_MS = 30e3;
+export const FIRST_CLIP_MS = 10e3;
+/** The boxes of a clip are fetched from this long before its start, as it begins at the keyframe before (ms). */
+const KEYFRAME_MS = 10e3;
 /** The next clip is fetched when the frame shown is this close to the clip's end (ms). */
 export const PREFETCH_MS = 10e3;
 const MARKS_LIMIT = 200;
@@ -124,7 +127,7 @@ export class ReplayControl {
     const gen = ++this.generation;
     this.bar.setCursor(at);
     try {
-      const clip = await this.load(cam, clipRange(at, { lengthMs: CLIP_MS, leadMs }));
+      const clip = await this.load(cam, clipRange(at, { lengthMs: FIRST_CLIP_MS, leadMs }));
       if (gen !== this.generation) {
         this.clips.release(clip);
         return;
@@ -140,19 +143,16 @@ export class ReplayControl {
     }
   }
 
-  /** A clip of `cam` for `range` with its boxes (stored fixes) and its objects' paths. */
+  /** A clip of `cam` for `range` with its boxes (stored fixes) and its objects' paths, fetched together. */
   async load(cam, range) {
-    const clip = await this.clips.fetch(cam.asset, cam.camera, range.startMs, range.endMs);
-    clip.cam = cam;
-    const from = Math.min(clip.clock.startMs, range.startMs);
-    const [boxes, paths] = await Promise.all([
+    const from = range.startMs - KEYFRAME_MS;
+    const [clip, boxes, paths] = await Promise.all([
+      this.clips.fetch(cam.asset, cam.camera, range.startMs, range.endMs),
       this.fixes(cam, from, range.endMs).catch(() => []),
       this.api.get(recordingsPath(cam.asset, cam.camera, "objects"), { start: iso(from), end: iso(range.endMs) })
         .then(objectPaths, () => []),
     ]);
-    clip.boxes = boxes;
-    clip.paths = paths;
-    return clip;
+    return Object.assign(clip, { cam, boxes, paths });
   }
 
   /** Overlay entries of the stored fixes of `cam` in [from, to), oldest first (a few pages at most). */

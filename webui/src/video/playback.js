@@ -39,7 +39,9 @@ export async function showClip(video, clip, atMs, play, timeoutMs = 10000) {
   video.autoplay = false; // a held replay stays held
   video.src = clip.url;
   await once(video, "loadeddata", timeoutMs);
-  clip.clock.firstMediaS = await firstFrameTime(video, 300);
+  // Chromium puts the element at its first frame's media time once loaded (an MP4 from the recorder starts at
+  // 1 s); at 0 it may still be before it: then the first frame presented tells
+  clip.clock.firstMediaS = video.currentTime > 0 ? video.currentTime : await firstFrameTime(video, 300);
   const target = clip.clock.mediaTime(atMs);
   if (Math.abs(video.currentTime - target) > 1e-3) {
     const seeked = once(video, "seeked", timeoutMs);
