@@ -103,6 +103,7 @@ function rig() {
   };
   const player = {
     replaying: false,
+    paused: false,
     frameMs: NaN,
     boxes: [],
     async replayClip(clip, atMs, play) {
@@ -155,6 +156,10 @@ test("the next clip is fetched before this one ends and plays on from the frame 
   const { control, fetched, shown, released, player } = rig();
   await control.seek(T0);
   assert.deepEqual(fetched, [[T0, T0 + FIRST_CLIP_MS]], "a short first clip, so its frame shows soon");
+  player.paused = true;
+  control.frame(T0);
+  assert.equal(fetched.length, 1, "held on a frame: nothing more fetched");
+  player.paused = false;
   control.frame(T0);
   control.frame(T0 + 40);
   await control.loadingNext;

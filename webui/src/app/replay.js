@@ -54,6 +54,8 @@ export class ReplayControl {
   disable() {
     clearInterval(this.timer);
     this.enabled = false;
+    this.generation++;
+    this.drop();
   }
 
   get replaying() {
@@ -67,6 +69,7 @@ export class ReplayControl {
 
   /** The camera shown changed: replay (if any) ended with it; load its timeline. */
   cameraChanged() {
+    this.generation++; // a clip still loading was of the camera before
     this.drop();
     this.bar.setMode(false, false);
     this.layer.clear();
@@ -176,7 +179,8 @@ export class ReplayControl {
     this.layer.at(t);
     this.onReplay(this.clip ? `${this.clip.cam.asset}/${this.clip.cam.camera}` : "", t);
     const clip = this.clip;
-    if (clip && !this.next && !this.loadingNext && prefetchDue(t, clip.endMs, PREFETCH_MS)) {
+    // only while it plays: a replay held on a frame needs no more, and a fetch would slow the officer's next seek
+    if (clip && !this.player.paused && !this.next && !this.loadingNext && prefetchDue(t, clip.endMs, PREFETCH_MS)) {
       const gen = this.generation;
       this.loadingNext = this.load(clip.cam, nextClipRange(clip.endMs, CLIP_MS)).then(
         (next) => {

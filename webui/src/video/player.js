@@ -51,6 +51,7 @@ export class Player {
     this.replayBoxes = new BoxTimeline(REPLAY_BOXES);
     this.clip = null;
     this.clipReady = false;
+    this.selecting = null;
     this.video.addEventListener("ended", () => {
       if (this.clip) this.onClipEnd();
     });
@@ -76,7 +77,12 @@ export class Player {
   }
 
   /** Show `asset`/`camera` (`info`: its CameraInfo with whep_url, width, height); null to stop. */
-  async select(asset, camera, info) {
+  select(asset, camera, info) {
+    this.selecting = this.switchTo(asset, camera, info);
+    return this.selecting;
+  }
+
+  async switchTo(asset, camera, info) {
     const key = asset ? `${asset}/${camera}` : null;
     if (this.current && this.current.key === key && this.session) {
       this.current.info = info;
@@ -171,6 +177,7 @@ export class Player {
    * held on that frame; live video stops until `live()`. Rejects when the clip cannot be played.
    */
   async replayClip(clip, atMs, play) {
+    await this.selecting; // a camera being switched to is shown first
     const cur = this.current;
     if (!cur) return;
     if (!this.clip) await this.leave();
