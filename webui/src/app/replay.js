@@ -13,7 +13,7 @@ import { fixItem } from "./boxes.js";
 export const EVENT_LEAD_MS = 3000;
 /** Length of each clip fetched (ms); the first from a chosen time is shorter, so its frame shows sooner. */
 export const CLIP_MS = 30e3;
-export const FIRST_CLIP_MS = 10e3;
+export const FIRST_CLIP_MS = 5e3;
 /** The boxes of a clip are fetched from this long before its start, as it begins at the keyframe before (ms). */
 const KEYFRAME_MS = 10e3;
 /** The next clip is fetched when the frame shown is this close to the clip's end (ms). */
