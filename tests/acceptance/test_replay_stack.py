@@ -102,7 +102,7 @@ def clip_frames(stack: Stack, camera: str, start: datetime, end: datetime) -> tu
         first = parse(res.headers["X-Clip-Start"])
         body = res.read()
     frames = []
-    with av.open(io.BytesIO(body)) as container:
+    with av.open(io.BytesIO(body), "r") as container:
         stream = container.streams.video[0]
         for frame in container.decode(stream):
             assert frame.pts is not None and stream.time_base is not None
