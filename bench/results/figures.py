@@ -303,6 +303,9 @@ FIGURES: dict[str, BenchFigures] = {
         (
             down("record_cpu_share_per_camera", at_most(0.02), what="share of one core per recorded camera"),
             down("offer_us_p99", what="the capture thread's cost per offered packet, p99"),
+            down("seek_ms_p95", below(500), what="click on an event's Replay to its first-seen frame presented, p95"),
+            down("seek_ms_p50", what="click on an event's Replay to its first-seen frame presented, median"),
+            down("seek_ms_max", what="click on an event's Replay to its first-seen frame presented, slowest"),
         ),
         (
             "video_s",
@@ -314,6 +317,8 @@ FIGURES: dict[str, BenchFigures] = {
             "recorded_mb",
             "record_cpu_s",
             "goal_share",
+            "seeks",
+            "goal_seek_ms",
         ),
     ),
     "scale": BenchFigures(
