@@ -70,23 +70,28 @@ def parse(text: str) -> datetime:
     return datetime.fromisoformat(text.replace("Z", "+00:00"))
 
 
+SEEN: dict[str, object] = {}
+"""What the last look at the recordings and objects found (for the failure message)."""
+
+
 def recorded_event(stack: Stack) -> tuple[str, str, datetime] | None:
-    """An object (camera, object id, first seen) whose first-seen moment, with the lead before it, is recorded, once
-    RECORDED_S of its camera are."""
+    """An object (camera, object id, first seen) whose first-seen frame is recorded, once RECORDED_S of its camera
+    are (a loaded machine may leave gaps: the moment itself must lie inside a segment)."""
     now = datetime.now(UTC)
     for camera in CAMERAS:
         asset, name = camera.split("/")
         q = urllib.parse.urlencode({"start": iso(now - timedelta(minutes=10)), "end": iso(now)})
-        segments = stack.api(f"/api/v1/recordings/{asset}/{name}?{q}")["items"]
-        if not segments:
-            continue
-        begin, end = parse(segments[0]["start"]), parse(segments[-1]["end"])
-        if (end - begin).total_seconds() < RECORDED_S:
-            continue
+        segments = [
+            (parse(s["start"]), parse(s["end"])) for s in stack.api(f"/api/v1/recordings/{asset}/{name}?{q}")["items"]
+        ]
+        recorded = sum((e - b).total_seconds() for b, e in segments)
         objects = stack.api(f"/api/v1/objects?asset={asset}&camera={name}&limit=200")["items"]
+        SEEN[camera] = {"segments": len(segments), "recorded_s": round(recorded, 1), "objects": len(objects)}
+        if recorded < RECORDED_S:
+            continue
         for o in objects:
             first = parse(o["first_seen"])
-            if begin + timedelta(seconds=LEAD_S + 1) <= first <= end - timedelta(seconds=2):
+            if any(b + timedelta(seconds=LEAD_S) <= first <= e - timedelta(seconds=1) for b, e in segments):
                 return camera, o["object_id"], first
     return None
 
@@ -114,7 +119,7 @@ def clip_frames(stack: Stack, camera: str, start: datetime, end: datetime) -> tu
 def test_an_event_rows_replay_shows_its_first_seen_frame_and_live_returns(stack: Stack, page: Any, shots: Path) -> None:
     # record the demo: at least RECORDED_S, until an object's first sighting lies inside what was recorded
     found = wait_until(lambda: recorded_event(stack), timeout=240, step=3.0)
-    assert found, "no object was first seen inside the recorded video"
+    assert found, f"no object was first seen inside the recorded video: {SEEN}"
     camera, object_id, first_seen = found
     page.check("#filter-ended")  # the object may have ended already
     row = f"#event-list li[data-id='{object_id}']"
