@@ -5,6 +5,7 @@
   captured when the object was first seen (the video's time mapped through the clip's ``X-Clip-Start`` and its
   first frame's media time, within one frame period; and the picture itself is that frame of the clip, within one
   frame, compared with the clip decoded here);
+- Play goes on into the next clip; a click on the timeline replays from the time under it;
 - "Live" returns to the live video in one click.
 """
 
@@ -34,6 +35,8 @@ CAMERAS = ("uav1/rgb", "mast1/thermal")
 LEAD_S = 3.0
 """The workstation's replay from an event starts this long before first seen (app/replay.js EVENT_LEAD_MS)."""
 CLIP_S = 30.0
+FIRST_CLIP_S = 5.0
+"""The first clip of a replay ends this long after the chosen time (app/replay.js FIRST_CLIP_MS)."""
 RECORDED_S = 40.0
 """How much of the demo is recorded before the replay (the issue: record the demo for about a minute)."""
 REPLAY_CAPTION = re.compile(r"^REPLAY \S+ \d\d:\d\d:\d\d\.\d{3}$")
@@ -89,11 +92,23 @@ def recorded_event(stack: Stack) -> tuple[str, str, datetime] | None:
         SEEN[camera] = {"segments": len(segments), "recorded_s": round(recorded, 1), "objects": len(objects)}
         if recorded < RECORDED_S:
             continue
-        for o in objects:
+        newest: set[str] = set()
+        for o in objects:  # newest first: an object that came back has a newer event, the one its row replays
+            if o["object_id"] in newest:
+                continue
+            newest.add(o["object_id"])
             first = parse(o["first_seen"])
-            if any(b + timedelta(seconds=LEAD_S) <= first <= e - timedelta(seconds=1) for b, e in segments):
+            inside = (b + timedelta(seconds=LEAD_S) <= first <= e - timedelta(seconds=1) for b, e in segments)
+            after = (b <= first + timedelta(seconds=FIRST_CLIP_S + 4) <= e for b, e in segments)
+            if any(inside) and any(after):
                 return camera, o["object_id"], first
     return None
+
+
+def frame_time(page: Any) -> datetime | None:
+    """The capture time of the replayed frame on screen, as the video pane states it."""
+    value = page.evaluate("document.querySelector('.video-caption').dataset.captureTime || null")
+    return parse(value) if value else None
 
 
 def clip_frames(stack: Stack, camera: str, start: datetime, end: datetime) -> tuple[datetime, list[tuple[float, Any]]]:
@@ -146,7 +161,8 @@ def test_an_event_rows_replay_shows_its_first_seen_frame_and_live_returns(stack:
     # the same clip, decoded here: the workstation's X-Clip-Start, the frame period, the first frame's media time
     start = first_seen - timedelta(seconds=LEAD_S)
     clip_start, frames = clip_frames(stack, camera, start, start + timedelta(seconds=CLIP_S + LEAD_S))
-    assert parse(shown["clipStart"]) == clip_start, (shown["clipStart"], clip_start)
+    row_first = page.get_attribute(row, "data-first-seen")
+    assert parse(shown["clipStart"]) == clip_start, (shown, clip_start, first_seen, row_first)
     period = float(np.median(np.diff([t for t, _ in frames])))
     first_media = frames[0][0]
     at = clip_start + timedelta(seconds=shown["time"] - first_media)
@@ -157,6 +173,29 @@ def test_an_event_rows_replay_shows_its_first_seen_frame_and_live_returns(stack:
     best = int(np.argmin(diffs))
     best_at = clip_start + timedelta(seconds=frames[best][0] - first_media)
     assert abs((best_at - first_seen).total_seconds()) <= period + 1e-3, (best_at, first_seen, period, diffs[best])
+
+    # Play: the replay goes on past the first clip (5 s after first seen) into the next one, fetched meanwhile
+    page.click("#replay-play")
+    on = first_seen + timedelta(seconds=FIRST_CLIP_S + 1.5)
+    went_on = wait_until(lambda: (t := frame_time(page)) is not None and t >= on, timeout=45, step=0.2)
+    assert went_on, (frame_time(page), on, page.evaluate(REPLAY_SHOWN))
+    assert page.evaluate(REPLAY_SHOWN)["clipStart"] != shown["clipStart"], "the next clip plays"
+
+    # a click on the timeline replays from the time under it: the middle of a recorded span
+    span = page.locator("#timeline .tl-span").last
+    box = span.bounding_box()
+    assert box is not None
+    start, end = (parse(span.get_attribute(a) or "") for a in ("data-start", "data-end"))
+    page.mouse.click(box["x"] + box["width"] / 2, box["y"] + box["height"] / 2)
+    aimed = start + (end - start) / 2
+    px_s = (end - start).total_seconds() / box["width"] if box["width"] > 1 else 1.0
+    landed = wait_until(
+        lambda: (t := frame_time(page)) is not None and abs((t - aimed).total_seconds()) <= 2 * px_s + 2.0,
+        timeout=30,
+        step=0.2,
+    )
+    assert landed, (frame_time(page), aimed, px_s)
+    page.screenshot(path=str(shots / "replay-timeline.png"))
 
     # Live: one click back to the live video
     page.click("#replay-live")
