@@ -55,6 +55,15 @@ GRAB = """([w, h]) => {
   return y;
 }"""
 """The luma of the frame on screen, scaled to GRAB_W x GRAB_H."""
+LAST_SPAN = """() => {
+  const spans = document.querySelectorAll("#timeline .tl-span");
+  if (!spans.length) return null;
+  const s = spans[spans.length - 1];
+  const r = s.getBoundingClientRect();
+  const x = r.left + r.width / 2, y = r.top + r.height / 2;
+  return { start: s.dataset.start, end: s.dataset.end, x, y, width: r.width };
+}"""
+"""The newest recorded span on the timeline: its times and the page point at its middle (read at once)."""
 REPLAY_SHOWN = """() => {
   const v = document.querySelector("video.video");
   const p = document.querySelector(".player");
@@ -182,13 +191,12 @@ def test_an_event_rows_replay_shows_its_first_seen_frame_and_live_returns(stack:
     assert page.evaluate(REPLAY_SHOWN)["clipStart"] != shown["clipStart"], "the next clip plays"
 
     # a click on the timeline replays from the time under it: the middle of a recorded span
-    span = page.locator("#timeline .tl-span").last
-    box = span.bounding_box()
-    assert box is not None
-    start, end = (parse(span.get_attribute(a) or "") for a in ("data-start", "data-end"))
-    page.mouse.click(box["x"] + box["width"] / 2, box["y"] + box["height"] / 2)
+    span = page.evaluate(LAST_SPAN)
+    assert span is not None, "no recorded span on the timeline"
+    start, end = parse(span["start"]), parse(span["end"])
+    page.mouse.click(span["x"], span["y"])
     aimed = start + (end - start) / 2
-    px_s = (end - start).total_seconds() / box["width"] if box["width"] > 1 else 1.0
+    px_s = (end - start).total_seconds() / span["width"] if span["width"] > 1 else 1.0
     landed = wait_until(
         lambda: (t := frame_time(page)) is not None and abs((t - aimed).total_seconds()) <= 2 * px_s + 2.0,
         timeout=30,

@@ -88,16 +88,19 @@ export class ReplayBar {
     this.render();
   }
 
-  /** The moment shown (replay), or null (live). */
+  /** The moment shown (replay), or null (live): only the cursor moves, unless the window must follow it. */
   setCursor(t) {
     this.cursorMs = t;
     if (t !== null && this.window.reveal(t)) {
       this.following = false;
+      this.render();
       this.onWindow();
+      return;
     }
-    this.render();
+    this.renderCursor();
   }
 
+  /** Spans, marks, the range label and the cursor, for the window as it is now. */
   render() {
     const w = this.width;
     const win = this.window;
@@ -121,10 +124,15 @@ export class ReplayBar {
       node.style.left = `${win.x(m.t, w)}px`;
       return node;
     }));
+    this.renderCursor();
+  }
+
+  renderCursor() {
+    const win = this.window;
     const shown = this.cursorMs !== null && win.contains(this.cursorMs);
     this.cursor.hidden = !shown;
     if (shown) {
-      this.cursor.style.left = `${win.x(this.cursorMs, w)}px`;
+      this.cursor.style.left = `${win.x(this.cursorMs, this.width)}px`;
       this.cursor.dataset.time = new Date(this.cursorMs).toISOString();
     }
   }
