@@ -213,14 +213,14 @@ def replay_seeks(folder: Path, closed: list[RecordingSegment], t0: datetime, sec
         raise SystemExit("webui/dist is not built: run `make webui`")
     files = ThreadingHTTPServer(("127.0.0.1", 0), _quiet_handler(str(folder)))
     threading.Thread(target=files.serve_forever, daemon=True).start()
-    base = f"http://127.0.0.1:{files.server_address[1]}"
+    base = f"http://127.0.0.1:{files.server_address[1]}"  # the ingest origin the back end is told to call
     span = seconds - LEAD_S - 2.0
     firsts = [t0 + timedelta(seconds=LEAD_S + 0.5 + span * (k + 0.5) / seeks) for k in range(seeks)]
     try:
         with (
             tempfile.TemporaryDirectory(prefix="inus-bench-replay-") as work,
             servers(Path(work)) as (mqtt_url, mongo_uri, _server),
-            served_backend(mqtt_url, mongo_uri) as backend,
+            served_backend(mqtt_url, mongo_uri, ingest_origins=[base]) as backend,
         ):
             camera = CameraInfo(
                 camera=CAMERA, width=WIDTH, height=HEIGHT, stream=StreamState.OK, recording=RecordingState.RECORDING
