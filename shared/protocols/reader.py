@@ -16,6 +16,7 @@ from shared.protocols.detect import SNIFF_BYTES, TelemetryFormat, detect_format
 from shared.protocols.dji_srt import parse_srt
 from shared.protocols.dji_telemetry import srt_to_telemetry
 from shared.protocols.errors import Problem, collapse
+from shared.protocols.gc_pause import gc_paused
 from shared.protocols.jsonl import parse_jsonl
 from shared.protocols.klv_stream import KlvStreamReader
 from shared.protocols.klv_telemetry import KlvTelemetryDecoder
@@ -114,6 +115,13 @@ def read_telemetry_bytes(
     start_time: datetime | None = None,
 ) -> tuple[list[Telemetry], list[Problem]]:
     """Samples and problems of a whole telemetry file held in memory (see ``read_telemetry_file``)."""
+    with gc_paused():
+        return _read_bytes(data, asset, fmt, utc_offset, start_time)
+
+
+def _read_bytes(
+    data: bytes, asset: str, fmt: TelemetryFormat | None, utc_offset: timedelta, start_time: datetime | None
+) -> tuple[list[Telemetry], list[Problem]]:
     detected = fmt or detect_format(data)
     if detected in LOG_READERS:
         with tempfile.NamedTemporaryFile(suffix=f".{detected}") as handle:
@@ -137,11 +145,12 @@ def read_telemetry_file(
     The format is detected from the content unless ``fmt`` is given; ``asset`` defaults to the file
     name. ``utc_offset`` is the zone of DJI SRT clock lines; ``start_time`` anchors SRT files without a
     clock. Problems are in file order, repeats folded. Raises ProtocolError when the format is not
-    recognised and OSError when the file cannot be read.
+    recognised and OSError when the file cannot be read. The cyclic garbage collector is paused meanwhile
+    (``gc_paused``).
     """
     file_path = Path(path)
     name = asset or asset_name(file_path.stem)
-    with file_path.open("rb") as handle:
+    with gc_paused(), file_path.open("rb") as handle:
         head = handle.read(SNIFF_BYTES)
         detected = fmt or detect_format(head)
         if detected in LOG_READERS:

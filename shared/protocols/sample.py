@@ -8,9 +8,10 @@ import re
 from collections import defaultdict
 from collections.abc import Sequence
 from datetime import UTC, datetime, timedelta
-from typing import Any
+from types import UnionType
+from typing import Any, get_args
 
-from pydantic import TypeAdapter, ValidationError
+from pydantic import BaseModel, TypeAdapter, ValidationError
 
 from shared.contracts.base import utc_now
 from shared.contracts.telemetry import Telemetry, TelemetrySource
@@ -23,6 +24,22 @@ _NOT_NAME = re.compile(r"[^A-Za-z0-9_-]+")
 
 
 _SAMPLES = TypeAdapter(list[Telemetry])
+
+
+def _nested_models() -> dict[str, TypeAdapter[list[Any]]]:
+    """Each ``Telemetry`` field holding one contract model (or None): a validator of a list of them."""
+    out: dict[str, TypeAdapter[list[Any]]] = {}
+    for name, info in Telemetry.model_fields.items():
+        kinds = get_args(info.annotation) if isinstance(info.annotation, UnionType) else (info.annotation,)
+        models = [k for k in kinds if isinstance(k, type) and issubclass(k, BaseModel)]
+        if len(models) == 1:
+            out[name] = TypeAdapter(list[models[0]])  # type: ignore[valid-type]
+    return out
+
+
+_NESTED = _nested_models()
+PROBE_ROWS = 64
+"""Rows looked at first to tell whether a nested field repeats enough to be worth sharing."""
 
 
 def sample_id(asset: str, source: TelemetrySource, sample_time: datetime) -> str:
@@ -43,6 +60,7 @@ def validate_samples(
     now = utc_now()
     for row in rows:
         row.setdefault("timestamp", now)
+    _share_nested(rows)
     try:
         return _SAMPLES.validate_python(rows), []
     except ValidationError as exc:
@@ -56,6 +74,36 @@ def validate_samples(
         problems.append(Problem(f"values out of range: {'; '.join(refused[index])}", offset=offset, line=line, fmt=fmt))
     kept = [row for i, row in enumerate(rows) if i not in refused]
     return _SAMPLES.validate_python(kept), problems
+
+
+def _share_nested(rows: Sequence[dict[str, Any]]) -> None:
+    """Replace the rows' nested model dicts (camera, gimbal...) by models built once per distinct value set.
+
+    A flight log repeats most of them (a fixed zoom, a gimbal held still): each distinct set is validated
+    once, and the contract then takes the built model as it is. A field with any set the contract refuses
+    is left as dicts, for the validation of the rows to report it where it is, as it would without this.
+    """
+    for name, adapter in _NESTED.items():
+        if len(_keys(rows[:PROBE_ROWS], name)) * 2 > min(len(rows), PROBE_ROWS):
+            continue  # mostly distinct values (a position, an attitude): nothing to share
+        where = _keys(rows, name)
+        try:
+            built = adapter.validate_python([rows[found[0]][name] for found in where.values()])
+        except ValidationError:
+            continue
+        for model, found in zip(built, where.values(), strict=True):
+            for i in found:
+                rows[i][name] = model
+
+
+def _keys(rows: Sequence[dict[str, Any]], name: str) -> dict[tuple[Any, ...], list[int]]:
+    """The rows holding each distinct dict (keys, value types and values) in field ``name``."""
+    where: dict[tuple[Any, ...], list[int]] = {}
+    for i, row in enumerate(rows):
+        value = row.get(name)
+        if type(value) is dict:
+            where.setdefault(tuple((k, type(v), v) for k, v in value.items()), []).append(i)
+    return where
 
 
 def asset_name(text: str) -> str:

@@ -206,6 +206,8 @@ class UasLocalSet:
 
 _FULL_CORNERS = [(f"corner_lat{i}_deg", f"corner_lon{i}_deg") for i in range(1, 5)]
 _OFFSET_CORNERS = [(f"offset_corner_lat{i}_deg", f"offset_corner_lon{i}_deg") for i in range(1, 5)]
+_FULL_CORNER_NAMES = [name for pair in _FULL_CORNERS for name in pair]
+_OFFSET_CORNER_NAMES = [name for pair in _OFFSET_CORNERS for name in pair]
 CORNER_FIELDS = [name for pair in _FULL_CORNERS + _OFFSET_CORNERS for name in pair] + [
     "frame_center_lat_deg",
     "frame_center_lon_deg",
@@ -214,14 +216,15 @@ CORNER_FIELDS = [name for pair in _FULL_CORNERS + _OFFSET_CORNERS for name in pa
 
 def corners_of(values: collections.abc.Mapping[str, Any]) -> list[tuple[float, float]] | None:
     """:meth:`UasLocalSet.corners` of local-set values by field name."""
-    full = [(values.get(lat), values.get(lon)) for lat, lon in _FULL_CORNERS]
-    if all(lat is not None and lon is not None for lat, lon in full):
-        return full  # type: ignore[return-value]
-    lat0, lon0 = values.get("frame_center_lat_deg"), values.get("frame_center_lon_deg")
-    offsets = [(values.get(lat), values.get(lon)) for lat, lon in _OFFSET_CORNERS]
-    if lat0 is None or lon0 is None or not all(a is not None and b is not None for a, b in offsets):
+    get = values.get
+    full = [get(name) for name in _FULL_CORNER_NAMES]
+    if None not in full:
+        return list(zip(full[0::2], full[1::2], strict=True))
+    lat0, lon0 = get("frame_center_lat_deg"), get("frame_center_lon_deg")
+    offsets = [get(name) for name in _OFFSET_CORNER_NAMES]
+    if lat0 is None or lon0 is None or None in offsets:
         return None
-    return [(lat0 + dlat, lon0 + dlon) for dlat, dlon in offsets]
+    return [(lat0 + dlat, lon0 + dlon) for dlat, dlon in zip(offsets[0::2], offsets[1::2], strict=True)]
 
 
 def build_packet(items: list[tuple[int, bytes]]) -> bytes:
@@ -316,50 +319,59 @@ class _Layout:
     header_at: Callable[[bytes], tuple[int, ...]]
     header: tuple[int, ...]
     unpack: Callable[[bytes], tuple[Any, ...]]
-    slots: tuple[tuple[int, str | int, float, float, int | None, bool], ...]
-    """Per unpacked value: (kind: 0 mapped, 1 time, 2 version, 3 other; field name or tag; lo; scale; error; signed)."""
+    signed: tuple[tuple[int, str, float, int | None], ...]
+    """Signed mapped values: (index in the unpacked tuple, field name, scale, error value)."""
+    unsigned: tuple[tuple[int, str, float, float], ...]
+    """Unsigned mapped values (no error value): (index, field name, lo, scale)."""
+    raw: tuple[tuple[int, str], ...]
+    """Time stamp and version, taken as they are: (index, field name)."""
+    other: tuple[tuple[int, int], ...]
+    """Items of unmapped tags, kept as bytes: (index, tag)."""
 
     @classmethod
     def of(cls, section: bytes, items: list[Item], skipped: set[int]) -> _Layout:
         positions: list[int] = []
         codes = [">"]
-        slots: list[tuple[int, str | int, float, float, int | None, bool]] = []
+        signed: list[tuple[int, str, float, int | None]] = []
+        unsigned: list[tuple[int, str, float, float]] = []
+        raw: list[tuple[int, str]] = []
+        other: list[tuple[int, int]] = []
         for index, (tag, at, head, length) in enumerate(items):
             positions.extend(range(at, at + head))
             codes.append("x" * head)
             decoder = _DECODERS.get(tag)
+            slot = len(signed) + len(unsigned) + len(raw) + len(other)
             if index in skipped:
                 codes.append("x" * length)
             elif decoder is not None:
-                name, size, signed, lo, scale, error, _, _ = decoder
-                codes.append(_INT_CODES[size, signed])
-                slots.append((0, name, lo, scale, error, signed))
+                name, size, is_signed, lo, scale, error, _, _ = decoder
+                codes.append(_INT_CODES[size, is_signed])
+                if is_signed:
+                    signed.append((slot, name, scale, error))
+                else:
+                    unsigned.append((slot, name, lo, scale))
             elif tag == TAG_TIME:
                 codes.append("Q")
-                slots.append((1, "precision_time_us", 0.0, 1.0, None, False))
+                raw.append((slot, "precision_time_us"))
             elif tag == TAG_LS_VERSION:
                 codes.append("B")
-                slots.append((2, "ls_version", 0.0, 1.0, None, False))
+                raw.append((slot, "ls_version"))
             else:
                 codes.append(f"{length}s")
-                slots.append((3, tag, 0.0, 1.0, None, False))
+                other.append((slot, tag))
         getter = operator.itemgetter(*positions) if len(positions) > 1 else _single(positions)
-        return cls(getter, tuple(getter(section)), struct.Struct("".join(codes)).unpack, tuple(slots))
+        unpack = struct.Struct("".join(codes)).unpack
+        return cls(getter, tuple(getter(section)), unpack, tuple(signed), tuple(unsigned), tuple(raw), tuple(other))
 
     def values(self, section: bytes) -> Values | None:
-        """The section's values if it has this layout, else None."""
+        """The section's values if it has this layout, else None (as :func:`_read_items` reads them)."""
         if self.header_at(section) != self.header:
             return None
-        values: dict[str, object] = {}
-        other: list[tuple[int, bytes]] = []
-        for (kind, name, lo, scale, error, signed), raw in zip(self.slots, self.unpack(section), strict=True):
-            if kind == 0:
-                values[name] = None if raw == error else (raw / scale if signed else lo + raw / scale)  # type: ignore[index]
-            elif kind == 3:
-                other.append((name, raw))  # type: ignore[arg-type]
-            else:
-                values[name] = raw  # type: ignore[index]
-        return values, tuple(other)
+        got = self.unpack(section)
+        values: dict[str, object] = {name: lo + got[i] / scale for i, name, lo, scale in self.unsigned}
+        values.update({name: None if got[i] == error else got[i] / scale for i, name, scale, error in self.signed})
+        values.update({name: got[i] for i, name in self.raw})
+        return values, tuple((tag, got[i]) for i, tag in self.other)
 
 
 def _single(positions: list[int]) -> Callable[[bytes], tuple[int, ...]]:

@@ -1,0 +1,37 @@
+"""Pausing Python's cyclic garbage collector while a file's samples are built.
+
+Reading an hour of telemetry builds a few million small objects that all stay alive (the samples); each
+collection would walk all of them again, for nothing: the readers make no reference cycles worth
+collecting, and reference counting still frees everything else at once. Paused, the readers take about
+half the time. Nested and concurrent pauses are counted; the collector runs again when the last ends,
+if it was running when the first began.
+"""
+
+from __future__ import annotations
+
+import gc
+import threading
+from collections.abc import Iterator
+from contextlib import contextmanager
+
+_lock = threading.Lock()
+_depth = 0
+_was_enabled = False
+
+
+@contextmanager
+def gc_paused() -> Iterator[None]:
+    """Run the body with the cyclic collector off (see the module docstring)."""
+    global _depth, _was_enabled
+    with _lock:
+        if _depth == 0:
+            _was_enabled = gc.isenabled()
+            gc.disable()
+        _depth += 1
+    try:
+        yield
+    finally:
+        with _lock:
+            _depth -= 1
+            if _depth == 0 and _was_enabled:
+                gc.enable()
