@@ -32,8 +32,8 @@ logger = logging.getLogger(__name__)
 _TIMING = re.compile(r"^(\d+):(\d+):(\d+)[,.](\d+)\s*-->\s*(\d+):(\d+):(\d+)[,.](\d+)\s*$")
 _INDEX = re.compile(r"^\d+$")
 _TAG = re.compile(r"<[^>]*>")
-_PARTS = re.compile(r"\[([^\[\]]*)\]|([^\[]+|\[)")
-"""A bracket's content, or the text between brackets (an unmatched ``[`` on its own)."""
+_BRACKET = re.compile(r"\[([^\[\]]*)\]")
+"""A bracket and its content (no brackets inside): splitting on it alternates outside text and contents."""
 _PAIR = re.compile(r"([A-Za-z_]+)\s*:\s*([^\s,\]]+)")
 _NUM = r"([-+]?\d+(?:\.\d+)?)"
 _DEG = r"\s*°?\s*"
@@ -220,6 +220,14 @@ def _number(record: SrtRecord, key: str, value: str, problems: list[Problem]) ->
         return None
 
 
+def _key_name(key: str) -> str:
+    """The normalized name of a bracket key (lower case, aliases), remembered for the next cues."""
+    name = _KEY_ALIASES.get(key.lower(), key.lower())
+    if len(_KEYS) < MAX_CACHED_KEYS:
+        _KEYS[key] = name
+    return name
+
+
 def _layout(outside: str, has_brackets: bool, gps: re.Match[str] | None) -> SrtLayout | None:
     if has_brackets:
         return SrtLayout.BRACKET
@@ -237,15 +245,9 @@ def _fill(record: SrtRecord, text: str, problems: list[Problem]) -> None:
         text = _TAG.sub(" ", text)
     pairs: dict[str, str] = {}
     if "[" in text:
-        parts = _PARTS.findall(text)
-        outside = " ".join(part for _, part in parts)
-        for key, value in _PAIR.findall(" ".join(inside for inside, _ in parts)):
-            name = _KEYS.get(key)
-            if name is None:
-                name = _KEY_ALIASES.get(key.lower(), key.lower())
-                if len(_KEYS) < MAX_CACHED_KEYS:
-                    _KEYS[key] = name
-            pairs[name] = value
+        parts = _BRACKET.split(text)
+        outside = " ".join(parts[0::2])
+        pairs = {_KEYS.get(key) or _key_name(key): value for key, value in _PAIR.findall(" ".join(parts[1::2]))}
     else:
         outside = text
     record.values = pairs
