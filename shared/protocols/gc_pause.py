@@ -4,7 +4,7 @@ Reading an hour of telemetry builds a few million small objects that all stay al
 collection would walk all of them again, for nothing: the readers make no reference cycles worth
 collecting, and reference counting still frees everything else at once. Paused, the readers take about
 half the time. Nested and concurrent pauses are counted; the collector runs again when the last ends,
-if it was running when the first began.
+if it was running when the first began, with what was built meanwhile already counted old (``_age_all``).
 """
 
 from __future__ import annotations
@@ -34,4 +34,16 @@ def gc_paused() -> Iterator[None]:
         with _lock:
             _depth -= 1
             if _depth == 0 and _was_enabled:
+                _age_all()
                 gc.enable()
+
+
+def _age_all() -> None:
+    """Move every tracked object to the oldest generation, without a collection.
+
+    Documented as such: ``freeze`` moves them all to the permanent generation (and resets the young
+    generation's count), ``unfreeze`` puts them back into the oldest. Otherwise the first allocation after
+    the pause would scan everything built meanwhile, all of it still young, at once.
+    """
+    gc.freeze()
+    gc.unfreeze()
