@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import hashlib
 import logging
+import math
 import re
 from collections import defaultdict
 from collections.abc import Sequence
@@ -97,12 +98,18 @@ def _share_nested(rows: Sequence[dict[str, Any]]) -> None:
 
 
 def _keys(rows: Sequence[dict[str, Any]], name: str) -> dict[tuple[Any, ...], list[int]]:
-    """The rows holding each distinct dict (keys, value types and values) in field ``name``."""
+    """The rows holding each distinct dict (keys, value types and values) in field ``name``.
+
+    0.0 and -0.0 are equal but not the same value: the signs of zeros are part of the key.
+    """
     where: dict[tuple[Any, ...], list[int]] = {}
     for i, row in enumerate(rows):
         value = row.get(name)
         if type(value) is dict:
-            where.setdefault(tuple((k, type(v), v) for k, v in value.items()), []).append(i)
+            key = tuple((k, type(v), v) for k, v in value.items())
+            if 0.0 in value.values():
+                key += tuple(math.copysign(1.0, v) for v in value.values() if type(v) is float and v == 0.0)
+            where.setdefault(key, []).append(i)
     return where
 
 

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import gc
+import math
 from typing import Any
 
 import pytest
@@ -121,3 +122,15 @@ def test_collector_paused_inside_and_restored_after() -> None:
         assert not gc.isenabled()  # it was off before: left off
     finally:
         gc.enable()
+
+
+def test_values_equal_but_not_the_same_are_not_shared() -> None:
+    rows = [_row(i) for i in range(2 * PROBE_ROWS)]
+    rows[7]["gimbal"] = {"yaw_deg": 10.0, "pitch_deg": -45.0, "roll_deg": -0.0}
+    rows[9]["camera"] = {"zoom": True, "hfov_deg": 48.0}  # the contract reads it as 1.0, not 2.0
+    for row in rows[:5]:
+        row["gimbal"] = {"yaw_deg": 10.0, "pitch_deg": -45.0, "roll_deg": 0.0}
+    samples, _ = validate_samples(rows, [(None, None)] * len(rows), "klv")
+    assert [math.copysign(1.0, s.gimbal.roll_deg) for s in samples[5:9] if s.gimbal] == [1.0, 1.0, -1.0, 1.0]
+    assert samples[9].camera is not None and samples[9].camera.zoom == 1.0
+    assert samples[8].camera is not None and samples[8].camera.zoom == 2.0
