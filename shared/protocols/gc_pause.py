@@ -14,26 +14,34 @@ import threading
 from collections.abc import Iterator
 from contextlib import contextmanager
 
-_lock = threading.Lock()
-_depth = 0
-_was_enabled = False
+
+class _Pauses:
+    """How many pauses are open, and whether the collector ran before the first."""
+
+    def __init__(self) -> None:
+        self.lock = threading.Lock()
+        self.depth = 0
+        self.was_enabled = False
+
+
+_PAUSES = _Pauses()
 
 
 @contextmanager
 def gc_paused() -> Iterator[None]:
     """Run the body with the cyclic collector off (see the module docstring)."""
-    global _depth, _was_enabled
-    with _lock:
-        if _depth == 0:
-            _was_enabled = gc.isenabled()
+    state = _PAUSES
+    with state.lock:
+        if state.depth == 0:
+            state.was_enabled = gc.isenabled()
             gc.disable()
-        _depth += 1
+        state.depth += 1
     try:
         yield
     finally:
-        with _lock:
-            _depth -= 1
-            if _depth == 0 and _was_enabled:
+        with state.lock:
+            state.depth -= 1
+            if state.depth == 0 and state.was_enabled:
                 _age_all()
                 gc.enable()
 

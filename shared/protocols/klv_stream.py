@@ -6,7 +6,7 @@ import logging
 
 from shared.protocols.errors import Problem, ProtocolError, Truncated
 from shared.protocols.klv import UL_PREFIX, keys_match
-from shared.protocols.st0601 import UAS_LS_KEY, UasLocalSet, Values, decode_values, packet_span
+from shared.protocols.st0601 import UAS_LS_KEY, UasLocalSet, Values, decode_span, packet_span
 
 logger = logging.getLogger(__name__)
 
@@ -53,7 +53,7 @@ class KlvStreamReader:
             self._skipped(max(pos, quiet), found)
             pos = found
             try:
-                _, end = packet_span(buf, pos)
+                value_at, end = packet_span(buf, pos)
             except Truncated:
                 break
             except ProtocolError as exc:
@@ -66,7 +66,7 @@ class KlvStreamReader:
                 pos = end
                 continue
             try:
-                packet, end = decode_values(buf, pos)
+                packet, end = decode_span(buf, pos, value_at, end)
             except ProtocolError as exc:
                 self._problem(exc)
                 quiet = end

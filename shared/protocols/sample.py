@@ -106,7 +106,7 @@ def _keys(rows: Sequence[dict[str, Any]], name: str) -> dict[tuple[Any, ...], li
     for i, row in enumerate(rows):
         value = row.get(name)
         if type(value) is dict:
-            key = tuple((k, type(v), v) for k, v in value.items())
+            key: tuple[Any, ...] = tuple((k, type(v), v) for k, v in value.items())
             if 0.0 in value.values():
                 key += tuple(math.copysign(1.0, v) for v in value.values() if type(v) is float and v == 0.0)
             where.setdefault(key, []).append(i)

@@ -217,11 +217,11 @@ CORNER_FIELDS = [name for pair in _FULL_CORNERS + _OFFSET_CORNERS for name in pa
 def corners_of(values: collections.abc.Mapping[str, Any]) -> list[tuple[float, float]] | None:
     """:meth:`UasLocalSet.corners` of local-set values by field name."""
     get = values.get
-    full = [get(name) for name in _FULL_CORNER_NAMES]
+    full: list[Any] = [get(name) for name in _FULL_CORNER_NAMES]
     if None not in full:
         return list(zip(full[0::2], full[1::2], strict=True))
     lat0, lon0 = get("frame_center_lat_deg"), get("frame_center_lon_deg")
-    offsets = [get(name) for name in _OFFSET_CORNER_NAMES]
+    offsets: list[Any] = [get(name) for name in _OFFSET_CORNER_NAMES]
     if lat0 is None or lon0 is None or None in offsets:
         return None
     return [(lat0 + dlat, lon0 + dlon) for dlat, dlon in zip(offsets[0::2], offsets[1::2], strict=True)]
@@ -282,7 +282,11 @@ def decode_values(data: bytes, pos: int = 0) -> tuple[Values, int]:
     dataclass, whose 45 frozen fields cost as much to set as the packet costs to read."""
     if not keys_match(bytes(data[pos : pos + KEY_LEN]), UAS_LS_KEY):
         raise ProtocolError("not a UAS Datalink Local Set key", offset=pos, fmt="klv")
-    value_at, end = packet_span(data, pos)
+    return decode_span(data, pos, *packet_span(data, pos))
+
+
+def decode_span(data: bytes, pos: int, value_at: int, end: int) -> tuple[Values, int]:
+    """:func:`decode_values` of a UAS LS packet at ``pos`` whose key was checked and whose span is known."""
     if end - value_at < 4 or data[end - 4] != TAG_CHECKSUM or data[end - 3] != 2:
         raise ProtocolError("checksum item (tag 1, 2 bytes) is not the last item", offset=end - 4, fmt="klv")
     stated = int.from_bytes(data[end - 2 : end], "big")
@@ -319,10 +323,12 @@ class _Layout:
     header_at: Callable[[bytes], tuple[int, ...]]
     header: tuple[int, ...]
     unpack: Callable[[bytes], tuple[Any, ...]]
-    signed: tuple[tuple[int, str, float, int | None], ...]
-    """Signed mapped values: (index in the unpacked tuple, field name, scale, error value)."""
-    unsigned: tuple[tuple[int, str, float, float], ...]
-    """Unsigned mapped values (no error value): (index, field name, lo, scale)."""
+    signed_at: Callable[[tuple[Any, ...]], tuple[int, ...]]
+    signed: tuple[tuple[str, float, int | None], ...]
+    """Signed mapped values, picked from the unpacked tuple by ``signed_at``: (field name, scale, error value)."""
+    unsigned_at: Callable[[tuple[Any, ...]], tuple[int, ...]]
+    unsigned: tuple[tuple[str, float, float], ...]
+    """Unsigned mapped values (no error value), picked by ``unsigned_at``: (field name, lo, scale)."""
     raw: tuple[tuple[int, str], ...]
     """Time stamp and version, taken as they are: (index, field name)."""
     other: tuple[tuple[int, int], ...]
@@ -361,17 +367,41 @@ class _Layout:
                 other.append((slot, tag))
         getter = operator.itemgetter(*positions) if len(positions) > 1 else _single(positions)
         unpack = struct.Struct("".join(codes)).unpack
-        return cls(getter, tuple(getter(section)), unpack, tuple(signed), tuple(unsigned), tuple(raw), tuple(other))
+        return cls(
+            getter,
+            tuple(getter(section)),
+            unpack,
+            _picker([i for i, *_ in signed]),
+            tuple((name, scale, error) for _, name, scale, error in signed),
+            _picker([i for i, *_ in unsigned]),
+            tuple((name, lo, scale) for _, name, lo, scale in unsigned),
+            tuple(raw),
+            tuple(other),
+        )
 
     def values(self, section: bytes) -> Values | None:
         """The section's values if it has this layout, else None (as :func:`_read_items` reads them)."""
         if self.header_at(section) != self.header:
             return None
         got = self.unpack(section)
-        values: dict[str, object] = {name: lo + got[i] / scale for i, name, lo, scale in self.unsigned}
-        values.update({name: None if got[i] == error else got[i] / scale for i, name, scale, error in self.signed})
+        values: dict[str, object] = {
+            name: lo + raw / scale for (name, lo, scale), raw in zip(self.unsigned, self.unsigned_at(got), strict=True)
+        }
+        values.update(
+            {
+                name: None if raw == error else raw / scale
+                for (name, scale, error), raw in zip(self.signed, self.signed_at(got), strict=True)
+            }
+        )
         values.update({name: got[i] for i, name in self.raw})
         return values, tuple((tag, got[i]) for i, tag in self.other)
+
+
+def _picker(indices: list[int]) -> Callable[[tuple[Any, ...]], tuple[Any, ...]]:
+    """A function taking the items at ``indices`` of a tuple, always as a tuple."""
+    if len(indices) > 1:
+        return operator.itemgetter(*indices)
+    return lambda values: tuple(values[i] for i in indices)
 
 
 def _single(positions: list[int]) -> Callable[[bytes], tuple[int, ...]]:
