@@ -85,8 +85,9 @@ def _share_nested(rows: Sequence[dict[str, Any]]) -> None:
     is left as dicts, for the validation of the rows to report it where it is, as it would without this.
     """
     for name, adapter in _NESTED.items():
-        if len(_keys(rows[:PROBE_ROWS], name)) * 2 > min(len(rows), PROBE_ROWS):
-            continue  # mostly distinct values (a position, an attitude): nothing to share
+        seen = len(_keys(rows[:PROBE_ROWS], name))
+        if not seen or seen * 2 > min(len(rows), PROBE_ROWS):
+            continue  # not there, or mostly distinct values (a position, an attitude): nothing to share
         where = _keys(rows, name)
         try:
             built = adapter.validate_python([rows[found[0]][name] for found in where.values()])
@@ -98,15 +99,16 @@ def _share_nested(rows: Sequence[dict[str, Any]]) -> None:
 
 
 def _keys(rows: Sequence[dict[str, Any]], name: str) -> dict[tuple[Any, ...], list[int]]:
-    """The rows holding each distinct dict (keys, value types and values) in field ``name``.
+    """The rows holding each distinct dict (keys and values) in field ``name``.
 
-    0.0 and -0.0 are equal but not the same value: the signs of zeros are part of the key.
+    Values equal to each other give the same model (1 and 1.0, ``"msl"`` and ``AltitudeReference.MSL``),
+    except 0.0 and -0.0: the signs of zeros are part of the key.
     """
     where: dict[tuple[Any, ...], list[int]] = {}
     for i, row in enumerate(rows):
         value = row.get(name)
         if type(value) is dict:
-            key: tuple[Any, ...] = tuple((k, type(v), v) for k, v in value.items())
+            key: tuple[Any, ...] = tuple(value.items())
             if 0.0 in value.values():
                 key += tuple(math.copysign(1.0, v) for v in value.values() if type(v) is float and v == 0.0)
             where.setdefault(key, []).append(i)

@@ -127,7 +127,7 @@ def test_collector_paused_inside_and_restored_after() -> None:
 def test_values_equal_but_not_the_same_are_not_shared() -> None:
     rows = [_row(i) for i in range(2 * PROBE_ROWS)]
     rows[7]["gimbal"] = {"yaw_deg": 10.0, "pitch_deg": -45.0, "roll_deg": -0.0}
-    rows[9]["camera"] = {"zoom": True, "hfov_deg": 48.0}  # the contract reads it as 1.0, not 2.0
+    rows[9]["camera"] = {"zoom": 1, "hfov_deg": 48.0}  # equal to 1.0, not 2.0
     for row in rows[:5]:
         row["gimbal"] = {"yaw_deg": 10.0, "pitch_deg": -45.0, "roll_deg": 0.0}
     samples, _ = validate_samples(rows, [(None, None)] * len(rows), "klv")
