@@ -51,7 +51,9 @@ def _age_all() -> None:
 
     Documented as such: ``freeze`` moves them all to the permanent generation (and resets the young
     generation's count), ``unfreeze`` puts them back into the oldest. Otherwise the first allocation after
-    the pause would scan everything built meanwhile, all of it still young, at once.
+    the pause would scan everything built meanwhile, all of it still young, at once. Not done when the
+    process has frozen objects of its own (a server freezing its heap before forking): those stay frozen.
     """
-    gc.freeze()
-    gc.unfreeze()
+    if gc.get_freeze_count() == 0:
+        gc.freeze()
+        gc.unfreeze()

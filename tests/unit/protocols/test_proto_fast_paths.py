@@ -134,3 +134,22 @@ def test_values_equal_but_not_the_same_are_not_shared() -> None:
     assert [math.copysign(1.0, s.gimbal.roll_deg) for s in samples[5:9] if s.gimbal] == [1.0, 1.0, -1.0, 1.0]
     assert samples[9].camera is not None and samples[9].camera.zoom == 1.0
     assert samples[8].camera is not None and samples[8].camera.zoom == 2.0
+
+
+def test_objects_frozen_by_the_process_stay_frozen() -> None:
+    gc.freeze()
+    try:
+        frozen = gc.get_freeze_count()
+        with gc_paused():
+            kept = [[i] for i in range(1000)]
+        assert gc.get_freeze_count() == frozen and len(kept) == 1000
+    finally:
+        gc.unfreeze()
+
+
+def test_what_the_pause_built_is_old_on_resume() -> None:
+    with gc_paused():
+        kept = [[i] for i in range(20_000)]
+        before = [stats["collections"] for stats in gc.get_stats()]
+    after = [stats["collections"] for stats in gc.get_stats()]
+    assert after == before and len(kept) == 20_000  # no scan of all of them at the first allocation
