@@ -101,7 +101,8 @@ export class AssetLayer {
       e.marker.addTo(this.markers);
       e.added = true;
     }
-    this.view.firstView(t.position.lat, t.position.lon);
+    const withVideo = ((a.status && a.status.cameras) || []).some((c) => c.whep_url);
+    this.view.firstView(t.position.lat, t.position.lon, withVideo);
     this.drawFootprints(a);
   }
 

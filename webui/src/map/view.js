@@ -15,6 +15,9 @@ const TextAttribution = L.Control.extend({
   },
 });
 
+/** How long a position of an asset without video waits for one with video before it sets the first view. */
+const FIRST_VIEW_WAIT_MS = 5000;
+
 export class MapView {
   constructor(container, settings) {
     this.settings = settings;
@@ -67,10 +70,20 @@ export class MapView {
     }, 4000);
   }
 
-  /** The first position seen sets the view when nothing else did. */
-  firstView(lat, lon) {
+  /**
+   * The first position seen sets the view when nothing else did: an asset with live video at once (what the
+   * officer's first camera shows), any other (a USV) only if no such asset reports within `FIRST_VIEW_WAIT_MS`.
+   */
+  firstView(lat, lon, withVideo) {
     if (this.hasView) return;
-    this.hasView = true;
-    this.map.setView([lat, lon], this.settings.get("mapZoom"), { animate: false });
+    if (withVideo) {
+      clearTimeout(this.fallbackView);
+      this.hasView = true;
+      this.map.setView([lat, lon], this.settings.get("mapZoom"), { animate: false });
+      return;
+    }
+    if (this.fallbackView === undefined) {
+      this.fallbackView = setTimeout(() => this.firstView(lat, lon, true), FIRST_VIEW_WAIT_MS);
+    }
   }
 }
