@@ -7,6 +7,7 @@ import shutil
 import socket
 import subprocess
 import sys
+from collections.abc import Collection
 from pathlib import Path
 
 from services.stack.platform import account_variable
@@ -36,11 +37,12 @@ def port_open(host: str, port: int, timeout_s: float = 0.2) -> bool:
         return False
 
 
-def pick_port(wanted: int, host: str = LOOPBACK, exclude: int | None = None) -> int:
-    """``wanted`` when it is free, else (or when 0) a free one; never ``exclude`` (a port just picked)."""
-    if wanted and wanted != exclude and not port_open(host, wanted):
+def pick_port(wanted: int, host: str = LOOPBACK, exclude: Collection[int] = ()) -> int:
+    """``wanted`` when it is free, else (or when 0) a free one; never one of ``exclude`` (ports just picked, or
+    promised to a child that has not bound them yet)."""
+    if wanted and wanted not in exclude and not port_open(host, wanted):
         return wanted
-    while (port := free_port(host)) == exclude:
+    while (port := free_port(host)) in exclude:
         continue
     return port
 

@@ -82,6 +82,17 @@ class Stack:
         self.udp = UdpPorts(dict(self._described_udp), {})
         """This run's UDP port per described ingest port (chosen at start)."""
 
+    def _promised_ports(self) -> set[int]:
+        """TCP ports the children are told to listen on (``*_PORT`` in their environment or ours): a free port
+        picked for a server must not be one of them, which a child binds only later."""
+        values = [v for c in self.settings.children for k, v in c.env.items() if k.endswith("_PORT")]
+        values += [
+            v
+            for k, v in os.environ.items()
+            if k.startswith("INUS_") and not k.startswith("INUS_STACK_") and k.endswith("_PORT")
+        ]
+        return {int(v) for v in values if v.isdigit() and 0 < int(v) < 65536}
+
     def _run_dir(self) -> Path:
         if self.settings.run_dir is not None:
             self.settings.run_dir.mkdir(parents=True, exist_ok=True)
@@ -100,7 +111,7 @@ class Stack:
         """Start a server on ``wanted`` (or a free port), retrying on a port race; return its port."""
         env = {**os.environ, "PYTHONUNBUFFERED": "1"}
         for attempt in range(PORT_ATTEMPTS):
-            port = servers.pick_port(wanted if attempt == 0 else 0)
+            port = servers.pick_port(wanted if attempt == 0 else 0, exclude=self._promised_ports())
             if attempt == 0 and wanted and port != wanted:
                 logger.warning("port %d is taken; %s uses %d", wanted, name, port)
             child = self.supervisor.start(ChildSpec(name, command(port), env, REPO_ROOT, tier=SERVER_TIER, quiet=quiet))
@@ -137,7 +148,7 @@ class Stack:
             if not self.consumers:
                 return servers.mosquitto_dev_command(binary, port, run_dir)
             wanted = self.settings.mqtt_consumer_port if not consumer_ports else 0
-            consumer_ports.append(servers.pick_port(wanted, exclude=port))
+            consumer_ports.append(servers.pick_port(wanted, exclude={port, *self._promised_ports()}))
             return servers.mosquitto_dev_command(binary, port, run_dir, (consumer_ports[-1], accounts))
 
         port = self._server(

@@ -86,8 +86,8 @@ def test_the_consumers_listener_port_is_its_own(monkeypatch: pytest.MonkeyPatch)
     assert StackSettings(children=[]).mqtt_consumer_port == 0
     taken = free_port()
     assert pick_port(taken) == taken
-    assert pick_port(taken, exclude=taken) != taken
-    assert pick_port(0, exclude=taken) != taken
+    assert pick_port(taken, exclude={taken}) != taken
+    assert pick_port(0, exclude={taken}) != taken
 
 
 def test_backoff_grows_and_is_bounded() -> None:

@@ -109,3 +109,12 @@ def test_a_started_stack_sends_the_simulated_assets_where_its_ingest_listens(tmp
     assert env["sim-uav1"]["INUS_SIM_WORLD_MAVLINK_UDP"] == f"127.0.0.1:{uav_mavlink}"
     assert env["sim-mast1"]["INUS_SIM_WORLD_VIDEO_UDP"] == f"127.0.0.1:{mast_video}"
     assert {uav_video, uav_mavlink, mast_video}.isdisjoint({5600, 5602, 14550})
+
+
+def test_servers_are_never_given_a_port_promised_to_a_child(monkeypatch: pytest.MonkeyPatch) -> None:
+    """The test harness tells ingest its WHEP port before the broker picks its free ones: they must differ."""
+    monkeypatch.setenv("INUS_INGEST_WHEP_PORT", "34227")
+    monkeypatch.setenv("INUS_STACK_MQTT_PORT", "1883")  # the stack's own wish for its broker is no promise
+    stack = Stack(StackSettings(mqtt_url=None, mongo_uri=None, tak_url=None), PrefixedPrinter(color=False))
+    promised = stack._promised_ports()
+    assert 34227 in promised and 1883 not in promised
