@@ -45,6 +45,8 @@ class Batcher:
         self._wait_s = wait_s
         self._max_pending = max(max_pending, max_batch)
         self._items: list[_Item] = []
+        self._queued = 0
+        self._finished = 0
         self._cond = threading.Condition()
         self._stopping = threading.Event()
         self._thread = threading.Thread(target=self._run, name="backend-ingest", daemon=True)
@@ -56,11 +58,24 @@ class Batcher:
             while len(self._items) >= self._max_pending and not self._stopping.is_set():
                 self._cond.wait(0.5)
             self._items.append(_Item(delivery, ack))
+            self._queued += 1
             self._metrics.pending.set(len(self._items))
             self._cond.notify_all()
 
     def __len__(self) -> int:
         return len(self._items)
+
+    def drain(self, timeout: float) -> bool:
+        """Wait until everything queued so far has been written (or given up at stop); whether it was in time."""
+        deadline = time.monotonic() + timeout
+        with self._cond:
+            target = self._queued
+            while self._finished < target and not self._stopping.is_set():
+                left = deadline - time.monotonic()
+                if left <= 0:
+                    return False
+                self._cond.wait(min(left, 0.5))
+            return self._finished >= target
 
     def stop(self, timeout: float = 5.0) -> None:
         """Stop after the batch in hand; what is still queued stays unacknowledged (the broker redelivers)."""
@@ -92,6 +107,10 @@ class Batcher:
             if batch and self._store(batch):
                 for item in batch:
                     item.ack()
+            if batch:
+                with self._cond:
+                    self._finished += len(batch)
+                    self._cond.notify_all()
 
     def _store(self, batch: list[_Item]) -> bool:
         delay = 0.05

@@ -130,6 +130,16 @@ class BackendSettings(PlatformSettings):
     alert_rule_window_s: float = Field(
         default=60.0, ge=0, le=86_400, title="Window of the per-rule limit; the rest are grouped (0: no limit, s)"
     )
+    lifecycle_partitions: int = Field(
+        default=0,
+        ge=0,
+        le=1024,
+        title="Partitions of the object lifecycle (by asset), leased among the instances; needed for more than one "
+        "instance (0: this instance runs it on the shared subscription)",
+    )
+    lifecycle_lease_s: float = Field(
+        default=10.0, ge=0.3, le=600, title="A partition's lease lasts this long unrenewed (s); then another takes it"
+    )
 
     @field_validator("retention_s")
     @classmethod

@@ -64,6 +64,12 @@ class Metrics:
         self.alerts_grouped = Gauge(
             "inus_backend_alerts_grouped", "Alerts held back by a rule's rate limit and grouped", registry=r
         )
+        self.repeated_fixes = Gauge(
+            "inus_backend_repeated_fixes", "Fixes delivered again that their object had absorbed already", registry=r
+        )
+        self.partitions_held = Gauge(
+            "inus_backend_lifecycle_partitions_held", "Lifecycle partitions this instance holds", registry=r
+        )
         self.bus_commands = Counter(
             "inus_backend_bus_commands",
             "Commands seen on the bus, per kind and whether the audit trail holds them (no: not sent by a back end)",

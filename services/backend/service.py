@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import logging
 import time
+from collections.abc import Callable
 
 from pymongo.errors import ConnectionFailure
 
@@ -15,14 +16,16 @@ from services.backend.config import BackendSettings
 from services.backend.http.context import BackendContext
 from services.backend.ingest import SUBSCRIBED, Ingest
 from services.backend.lifecycle.engine import Lifecycle, LifecycleSettings
+from services.backend.lifecycle.partitions import Partitions, asset_of, partition_of
 from services.backend.lifecycle.snapshots import Snapshotter
 from services.backend.lifecycle.zonecache import ZoneCache
 from services.backend.live.hub import StreamHub
 from services.backend.metrics import Metrics, ServiceStatusCollector
-from services.backend.store import service_status
+from services.backend.store import assets, object_events, service_status
 from services.backend.store.database import Store
 from services.backend.sweeper import Periodic, apply_retention, expire_commands
 from shared.bus import Bus, BusSettings
+from shared.contracts.assets import Availability, StreamState
 from shared.contracts.topics import Filters
 
 logger = logging.getLogger(__name__)
@@ -30,6 +33,9 @@ logger = logging.getLogger(__name__)
 SERVICE = "backend"
 SHARE_GROUP = "backend"
 COMMAND_SWEEP_S = 0.25
+PARTITIONED = (Filters.LOCALIZED, Filters.ASSET_STATUS)
+"""What the lifecycle reads: with partitions, each partition's holder consumes these over the partition's session."""
+DRAIN_S = 10.0
 
 
 class Backend:
@@ -49,6 +55,7 @@ class Backend:
         bus_config = (bus_settings or BusSettings()).model_copy(
             update={"receive_maximum": settings.ingest_receive_maximum}
         )
+        self.bus_config = bus_config
         self.bus = Bus(bus_config, service=SERVICE, instance=settings.instance)
         self.bus.on_reject = lambda kind, _reason: self.metrics.rejected.labels(kind=kind, reason="invalid").inc()
         self.zone_cache = ZoneCache(self.store.db)
@@ -62,11 +69,27 @@ class Backend:
                 presence_memory_s=settings.alert_presence_memory_s,
                 rule_max_alerts=settings.alert_rule_max,
                 rule_window_s=settings.alert_rule_window_s,
+                durable=settings.lifecycle_partitions > 0,
             ),
             self.zone_cache.get,
         )
         self.metrics.untracked_fixes.set_function(lambda: self.lifecycle.untracked)
         self.metrics.alerts_grouped.set_function(lambda: self.lifecycle.limiter.held)
+        self.metrics.repeated_fixes.set_function(lambda: self.lifecycle.repeated)
+        self.partition_buses: dict[int, Bus] = {}
+        self.metrics.partitions_held.set_function(lambda: len(self.partition_buses))
+        self.partitions = (
+            Partitions(
+                self.store.db,
+                settings.instance,
+                settings.lifecycle_partitions,
+                settings.lifecycle_lease_s,
+                self._gain,
+                self._lose,
+            )
+            if settings.lifecycle_partitions
+            else None
+        )
         self.ingest = Ingest(
             self.store.db,
             self.metrics,
@@ -99,6 +122,43 @@ class Backend:
         )
         self.app = create_app(self.context)
 
+    def _owned(self, k: int) -> Callable[[str | None], bool]:
+        count = self.settings.lifecycle_partitions
+        return lambda asset: asset is not None and partition_of(asset, count) == k
+
+    def _gain(self, k: int) -> None:
+        """Partition ``k`` is this instance's: go on with its running events from the store, then consume it."""
+        owned = self._owned(k)
+        saved = [state for asset, state in object_events.running_states(self.store.db) if owned(asset)]
+        states = {
+            asset: (Availability(state), {c: StreamState(v) for c, v in streams.items()})
+            for asset, (state, streams) in assets.last_states(self.store.db).items()
+            if owned(asset)
+        }
+        taken = self.lifecycle.resume(saved, states)
+        logger.info("partition %d: %d running events taken over", k, taken)
+        assert self.batcher is not None
+        bus = Bus(self.bus_config, service=SERVICE, instance=f"lifecycle-p{k}")
+        for topic_filter in PARTITIONED:
+            bus.subscribe_deferred(topic_filter, self.batcher.put, accept=lambda topic: owned(asset_of(topic)))
+        self.partition_buses[k] = bus.start()
+
+    def _lose(self, k: int) -> None:
+        """Stop consuming partition ``k``, store what it queued, and forget its objects (the next holder's)."""
+        bus = self.partition_buses.pop(k, None)
+        if bus is not None:
+            bus.stop()
+        if self.batcher is not None and not self.batcher.drain(DRAIN_S):
+            logger.warning("partition %d: its queued messages were not all stored in %.0f s", k, DRAIN_S)
+        owned = self._owned(k)
+        self.lifecycle.forget(owned)
+
+    def wait_ready(self, timeout: float = 10.0) -> bool:
+        """Whether the bus and every partition's consumer connected and subscribed within ``timeout``."""
+        deadline = time.monotonic() + timeout
+        buses = [self.bus, *self.partition_buses.values()]
+        return all(b.wait_connected(max(0.0, deadline - time.monotonic())) for b in buses)
+
     def _bus_problem(self) -> str | None:
         if self.bus.connected:
             return None
@@ -129,17 +189,23 @@ class Backend:
             max_pending=self.settings.ingest_receive_maximum,
         )
         for topic_filter in SUBSCRIBED:
-            self.bus.subscribe_deferred(topic_filter, self.batcher.put, share_group=SHARE_GROUP)
+            if self.partitions is None or topic_filter not in PARTITIONED:
+                self.bus.subscribe_deferred(topic_filter, self.batcher.put, share_group=SHARE_GROUP)
         self.bus.subscribe(Filters.COMMANDS, self.command_watch.handle, share_group=SHARE_GROUP)
         if self.settings.snapshot_frames:
             self.bus.subscribe_deferred(Filters.FRAMES, self.ingest.frame)
         self.bus.start()
+        if self.partitions is not None:
+            self.partitions.start()
         for job in self.housekeeping:
             job.start()
         return self
 
     def stop(self) -> None:
-        """Stop consuming (unstored messages stay unacknowledged), then the workers, then the store."""
+        """Stop consuming (unstored messages stay unacknowledged; partitions are given back once their queued
+        messages are stored), then the workers, then the store."""
+        if self.partitions is not None:
+            self.partitions.stop()
         self.bus.stop()
         if self.batcher is not None:
             self.batcher.stop()

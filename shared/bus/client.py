@@ -53,6 +53,7 @@ class _Subscription:
     qos: int
     lane: Lane
     deferred: bool = False
+    accept: Callable[[str], bool] | None = None
 
 
 class Bus:
@@ -243,22 +244,37 @@ class Bus:
         """
         self._add_subscription(topic_filter, handler, share_group, deferred=False)
 
-    def subscribe_deferred(self, topic_filter: str, sink: Sink, *, share_group: str | None = None) -> None:
+    def subscribe_deferred(
+        self,
+        topic_filter: str,
+        sink: Sink,
+        *,
+        share_group: str | None = None,
+        accept: Callable[[str], bool] | None = None,
+    ) -> None:
         """Hand each validated message to ``sink(delivery, ack)``; the broker gets its ack when ``ack()`` is called.
 
         For consumers that finish later on another thread (a batch writer): a message is acknowledged
-        only once stored, and redelivered by the broker if the process dies first.
+        only once stored, and redelivered by the broker if the process dies first. With ``accept``, a
+        message whose topic it refuses is acknowledged at once, before it is decoded (a partition's
+        consumer skipping the other partitions' messages); it must answer the same for the same topic.
         """
-        self._add_subscription(topic_filter, sink, share_group, deferred=True)
+        self._add_subscription(topic_filter, sink, share_group, deferred=True, accept=accept)
 
     def _add_subscription(
-        self, topic_filter: str, handler: Callable[..., None], share_group: str | None, *, deferred: bool
+        self,
+        topic_filter: str,
+        handler: Callable[..., None],
+        share_group: str | None,
+        *,
+        deferred: bool,
+        accept: Callable[[str], bool] | None = None,
     ) -> None:
         topics.validate_filter(topic_filter)
         lossy = _is_lossy(topic_filter)
         lane = Lane(f"lossy-{len(self._subs)}", self._work, self.settings.frame_buffer) if lossy else self._reliable
         target = topics.shared(share_group, topic_filter) if share_group else topic_filter
-        sub = _Subscription(topic_filter, target, handler, 0 if lossy else 1, lane, deferred)
+        sub = _Subscription(topic_filter, target, handler, 0 if lossy else 1, lane, deferred, accept)
         with self._lock:
             self._subs.append(sub)
             self._route_cache.clear()
@@ -346,7 +362,7 @@ class Bus:
             with self._lock:
                 by_lane: dict[int, tuple[Lane, list[tuple[Callable[..., None], bool]]]] = {}
                 for s in self._subs:
-                    if mqtt.topic_matches_sub(s.topic_filter, topic):
+                    if mqtt.topic_matches_sub(s.topic_filter, topic) and (s.accept is None or s.accept(topic)):
                         by_lane.setdefault(id(s.lane), (s.lane, []))[1].append((s.handler, s.deferred))
                 found = tuple((lane, tuple(handlers)) for lane, handlers in by_lane.values())
                 if len(self._route_cache) > 10_000:

@@ -5,8 +5,9 @@ from __future__ import annotations
 import logging
 import threading
 import time
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Iterable, Sequence
 from dataclasses import dataclass, field
+from typing import Any
 
 from services.backend.lifecycle.presence import Presence
 from services.backend.lifecycle.ratelimit import RuleLimiter
@@ -19,6 +20,8 @@ from shared.contracts.localization import FixSource, LocalizedObject
 logger = logging.getLogger(__name__)
 
 Key = tuple[str, str, str]
+AssetStates = dict[str, tuple[Availability, dict[str, StreamState]]]
+"""Each asset's availability and its cameras' stream states."""
 STOPPED = frozenset({StreamState.STALLED, StreamState.FAILED})
 
 
@@ -34,6 +37,9 @@ class LifecycleSettings:
     presence_memory_s: float = 60.0
     rule_max_alerts: int = 20
     rule_window_s: float = 60.0
+    durable: bool = False
+    """Store every changed event at each batch with its whole state (``Outcome.saved``), not only when it is
+    published, so that another instance can take the object over from the database (partitioned lifecycle)."""
 
 
 @dataclass
@@ -46,6 +52,8 @@ class Outcome:
     states: dict[str, EventState] = field(default_factory=dict)
     best: dict[str, LocalizedObject] = field(default_factory=dict)
     """Fixes that became their event's best since the last take (for snapshots)."""
+    saved: dict[str, dict[str, Any]] = field(default_factory=dict)
+    """The whole state of each running event stored (durable lifecycle): its fields and the object's stays."""
 
     def __bool__(self) -> bool:
         return bool(self.stored or self.published or self.alerts)
@@ -77,6 +85,8 @@ class Lifecycle:
         self.presence = Presence(settings.hysteresis_m, settings.presence_memory_s)
         self.limiter = RuleLimiter(settings.rule_max_alerts, settings.rule_window_s)
         self.untracked = 0
+        self.repeated = 0
+        """Fixes delivered again that the event had absorbed already (another instance's, or this one's)."""
         self._lock = threading.Lock()
 
     def observe(self, fix: LocalizedObject) -> None:
@@ -90,6 +100,9 @@ class Lifecycle:
         zones = self.zones()
         with self._lock:
             state = self.active.get(key)
+            if state is not None and fix.id in state.recent:
+                self.repeated += 1
+                return
             gap = None if state is None else (fix.capture_time - state.last.capture_time).total_seconds()
             if state is not None and gap is not None and gap > self.settings.end_after_s:
                 self._end(key, state)
@@ -176,13 +189,18 @@ class Lifecycle:
             if state.best_dirty and state.best_fix is not None:
                 out.best[state.event_id] = state.best_fix
                 state.best_dirty = False
-            if state.announced and wall - state.published_wall < self.settings.update_interval_s:
-                later[state.event_id] = state  # stored and published with a later take
-                continue
+            due = not state.announced or wall - state.published_wall >= self.settings.update_interval_s
+            if not due:
+                later[state.event_id] = state  # published (and, unless durable, stored) with a later take
+                if not self.settings.durable or state.stored_fixes == state.fixes:
+                    continue
             message = state.message(EventPhase.UPDATE if state.announced else EventPhase.NEW)
             out.stored[state.event_id] = message
             out.states[state.event_id] = state
-            out.published.append(message)
+            if self.settings.durable:
+                out.saved[state.event_id] = self._saved(state)
+            if due:
+                out.published.append(message)
         if later:
             with self._lock:
                 active = {st.event_id for st in self.active.values()}
@@ -195,10 +213,54 @@ class Lifecycle:
         out.alerts = alerts
         return out
 
+    def _saved(self, state: EventState) -> dict[str, Any]:
+        first = state.first
+        with self._lock:
+            stays = self.presence.export((first.asset, first.camera, first.object_id))
+        return {**state.to_doc(), "stays": stays}
+
+    def resume(self, saved: Iterable[dict[str, Any]], assets: AssetStates) -> int:
+        """Go on with events another instance ran (their ``Outcome.saved`` documents) and with its assets' last
+        states (for the offline and stalled alerts); returns how many events were taken over."""
+        wall = self.clock()
+        count = 0
+        with self._lock:
+            for doc in saved:
+                state = EventState.from_doc(doc, wall)
+                key = (state.first.asset, state.first.camera, state.last.object_id)
+                current = self.active.get(key)
+                if current is not None and current.event_id != state.event_id:
+                    continue  # this instance began a newer event of the object already
+                self.active[key] = state
+                self.presence.restore(key, doc.get("stays", {}), wall)
+                count += 1
+            for asset, (availability, streams) in assets.items():
+                self.assets.setdefault(asset, availability)
+                for camera, stream in streams.items():
+                    self.streams.setdefault((asset, camera), stream)
+        return count
+
+    def forget(self, owned: Callable[[str], bool]) -> int:
+        """Drop the events, stays and asset states of every asset ``owned`` names (another instance takes them
+        over; what they changed is stored already); returns how many events were dropped."""
+        with self._lock:
+            keys = [k for k in self.active if owned(k[0])]
+            for key in keys:
+                state = self.active.pop(key)
+                self._dirty.pop(state.event_id, None)
+            self.presence.forget(lambda k: owned(k[0]))
+            for asset in [a for a in self.assets if owned(a)]:
+                del self.assets[asset]
+            for key2 in [k for k in self.streams if owned(k[0])]:
+                del self.streams[key2]
+        return len(keys)
+
     def committed(self, outcome: Outcome) -> None:
         """The outcome is stored and published: its new events count as announced."""
         wall = self.clock()
         with self._lock:
+            for stored in outcome.states.values():
+                stored.stored_fixes = stored.fixes
             for message in outcome.published:
                 state = outcome.states.get(message.event_id)
                 if state is not None:

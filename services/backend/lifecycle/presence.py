@@ -9,9 +9,10 @@ again; an object unseen for ``memory_s`` is forgotten.
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from datetime import datetime
+from typing import Any
 
 from services.backend.lifecycle.geometry import Ring, boundary_distance_m
 
@@ -59,6 +60,25 @@ class Presence:
         """The zones the object is in now."""
         entry = self._objects.get(key)
         return sorted(entry.stays) if entry else []
+
+    def export(self, key: ObjectKey) -> dict[str, dict[str, Any]]:
+        """The object's stays as JSON (zone id -> entry time and alerted kinds), to store with its event."""
+        entry = self._objects.get(key)
+        if entry is None:
+            return {}
+        return {z: {"entered": s.entered.isoformat(), "alerted": sorted(s.alerted)} for z, s in entry.stays.items()}
+
+    def restore(self, key: ObjectKey, stays: dict[str, dict[str, Any]], wall: float) -> None:
+        """Take an object's stays as :meth:`export` gave them (another instance had the object until now)."""
+        entry = self._objects.setdefault(key, _Object())
+        entry.seen_wall = wall
+        for zone_id, stay in stays.items():
+            entry.stays[zone_id] = Stay(datetime.fromisoformat(stay["entered"]), set(stay["alerted"]))
+
+    def forget(self, which: Callable[[ObjectKey], bool]) -> None:
+        """Drop the objects ``which`` names (another instance takes them over)."""
+        for key in [k for k in self._objects if which(k)]:
+            del self._objects[key]
 
     def prune(self, wall: float, zone_ids: set[str]) -> None:
         """Forget objects unseen for ``memory_s`` and stays in zones that no longer exist."""

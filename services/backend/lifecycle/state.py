@@ -7,6 +7,7 @@ import math
 from collections import Counter
 from dataclasses import dataclass, field
 from datetime import datetime
+from typing import Any
 
 from shared.contracts.common import ObjectClass
 from shared.contracts.events import ClassVote, EventPhase, ObjectEvent, Sighting, TrajectoryPoint
@@ -14,6 +15,9 @@ from shared.contracts.localization import LocalizedObject
 
 MIN_MOTION_S = 0.5
 M_PER_DEG = 111_195.0
+RECENT_IDS = 64
+"""Ids of an event's newest fixes kept with its state: a fix another instance absorbed already (stored, not yet
+acknowledged when it died, so delivered again) is recognised and not counted twice."""
 
 
 def event_id(asset: str, camera: str, object_id: str, first_seen: datetime) -> str:
@@ -44,12 +48,17 @@ class EventState:
     announced: bool = False
     best_fix: LocalizedObject | None = None
     best_dirty: bool = False
+    recent: list[str] = field(default_factory=list)
+    """Ids of the newest fixes absorbed (at most ``RECENT_IDS``)."""
+    stored_fixes: int = 0
+    """``fixes`` when the event was last stored."""
 
     @classmethod
     def start(cls, fix: LocalizedObject, wall: float) -> EventState:
         """The state of a new event from its first fix."""
         state = cls(event_id(fix.asset, fix.camera, fix.object_id, fix.capture_time), fix, fix, wall)
         state.votes[fix.label] += 1
+        state.recent.append(fix.id)
         state.sightings[(fix.asset, fix.camera)] = None
         state.best_score, state.best_frame_seq = fix.score, fix.frame_seq
         state.best_fix, state.best_dirty = fix, True
@@ -66,6 +75,9 @@ class EventState:
         self.fixes += 1
         self.seen_wall = wall
         self.votes[fix.label] += 1
+        self.recent.append(fix.id)
+        if len(self.recent) > RECENT_IDS:
+            del self.recent[0]
         self.sightings.setdefault((fix.asset, fix.camera), None)
         if fix.score > self.best_score:
             self.best_score, self.best_frame_seq = fix.score, fix.frame_seq
@@ -132,4 +144,48 @@ class EventState:
             heading_deg=heading,
             trajectory=list(self.trajectory),
             zones=list(self.zones),
+        )
+
+    def to_doc(self) -> dict[str, Any]:
+        """Everything needed to go on with the event elsewhere (JSON types only); see :meth:`from_doc`."""
+        return {
+            "event_id": self.event_id,
+            "first": self.first.model_dump(mode="json"),
+            "last": self.last.model_dump(mode="json"),
+            "fixes": self.fixes,
+            "votes": [[label.value, n] for label, n in self.votes.items()],
+            "best_score": self.best_score,
+            "best_frame_seq": self.best_frame_seq,
+            "best_fix": None if self.best_fix is None else self.best_fix.model_dump(mode="json"),
+            "sightings": [list(s) for s in self.sightings],
+            "trajectory": [p.model_dump(mode="json") for p in self.trajectory],
+            "speed_mps": self.speed_mps,
+            "heading_deg": self.heading_deg,
+            "zones": list(self.zones),
+            "recent": list(self.recent),
+        }
+
+    @classmethod
+    def from_doc(cls, doc: dict[str, Any], wall: float) -> EventState:
+        """An event's state as :meth:`to_doc` stored it, announced already and seen at ``wall`` (taken over now)."""
+        best = doc.get("best_fix")
+        return cls(
+            event_id=str(doc["event_id"]),
+            first=LocalizedObject.model_validate(doc["first"]),
+            last=LocalizedObject.model_validate(doc["last"]),
+            seen_wall=wall,
+            fixes=int(doc["fixes"]),
+            votes=Counter({ObjectClass(label): int(n) for label, n in doc["votes"]}),
+            best_score=float(doc["best_score"]),
+            best_frame_seq=int(doc["best_frame_seq"]),
+            sightings={(str(a), str(c)): None for a, c in doc["sightings"]},
+            trajectory=[TrajectoryPoint.model_validate(p) for p in doc["trajectory"]],
+            speed_mps=doc.get("speed_mps"),
+            heading_deg=doc.get("heading_deg"),
+            zones=[str(z) for z in doc.get("zones", [])],
+            published_wall=wall,
+            announced=True,
+            best_fix=None if best is None else LocalizedObject.model_validate(best),
+            recent=[str(i) for i in doc.get("recent", [])],
+            stored_fixes=int(doc["fixes"]),
         )

@@ -101,3 +101,12 @@ def telemetry_page(db: Db, *, asset: str, window: Window, limit: int) -> tuple[l
 def list_services(db: Db) -> list[dict[str, Any]]:
     """Every service instance's latest availability."""
     return [revive_times(d, SERVICE_TIMES) or d for d in db[SERVICES].find({}).sort("_id", 1)]
+
+
+def last_states(db: Db) -> dict[str, tuple[str, dict[str, str]]]:
+    """Each asset's newest availability and its cameras' stream states, as stored."""
+    out: dict[str, tuple[str, dict[str, str]]] = {}
+    for doc in db[ASSETS].find({"state": {"$exists": True}}, {"state": 1, "cameras": 1}):
+        streams = {str(c["camera"]): str(c["stream"]) for c in doc.get("cameras") or () if "stream" in c}
+        out[str(doc["_id"])] = (str(doc["state"]), streams)
+    return out

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from collections.abc import Iterator
 from datetime import datetime
 from typing import Any
 
@@ -15,20 +16,37 @@ from shared.contracts.events import ObjectEvent
 
 OBJECT_EVENTS = "object_events"
 OBJECT_LOG = "object_log"
-_STORAGE = frozenset({"_id", "lk", "sk", "seq", "stored_at"})
+_STORAGE = frozenset({"_id", "lk", "sk", "seq", "stored_at", "state"})
+RUNNING = ("new", "update")
 
 
-def event_writes(message: ObjectEvent, now: datetime) -> Writes:
+def event_writes(message: ObjectEvent, now: datetime, state: dict[str, Any] | None = None) -> Writes:
     """The event's newest state replaces its document (JSON types only: both servers read them back alike),
-    and the change (new, update or end) is appended to the ``object_log`` live-stream channel."""
+    and the change (new, update or end) is appended to the ``object_log`` live-stream channel.
+
+    ``state`` (a durable lifecycle's whole state of a running event) is kept in the document's ``state``
+    field, for the instance that takes the object over; an ended event drops it.
+    """
     doc = message.model_dump(mode="json")
     entry = {**doc, "_id": message.id, "sk": sort_key(message.last_seen, message.id), "stored_at": now.isoformat()}
     doc["lk"] = sort_key(message.last_seen, message.event_id)
     doc["stored_at"] = now.isoformat()
+    update: dict[str, Any] = {"$set": doc}
+    if state is not None:
+        doc["state"] = state
+    elif message.phase.value not in RUNNING:
+        update["$unset"] = {"state": ""}
     return Writes(
-        updates=[(OBJECT_EVENTS, UpdateOne({"_id": message.event_id}, {"$set": doc}, upsert=True))],
+        updates=[(OBJECT_EVENTS, UpdateOne({"_id": message.event_id}, update, upsert=True))],
         streamed=[(OBJECT_LOG, entry)],
     )
+
+
+def running_states(db: Db) -> Iterator[tuple[str, dict[str, Any]]]:
+    """The stored whole state of every running event (durable lifecycle), with its asset."""
+    where = {"phase": {"$in": list(RUNNING)}, "state": {"$exists": True}}
+    for doc in db[OBJECT_EVENTS].find(where, {"asset": 1, "state": 1}):
+        yield str(doc["asset"]), doc["state"]
 
 
 def to_event(doc: dict[str, Any]) -> ObjectEvent:

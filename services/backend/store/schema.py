@@ -51,8 +51,11 @@ SPECS: tuple[CollectionSpec, ...] = (
     CollectionSpec("users", (), retention_key=None),
     CollectionSpec("tokens", (_ix("token_id"), _ix("user"), _ix("expires_key")), retention_key=None),
     CollectionSpec("counters", (), retention_key=None),
+    CollectionSpec("lifecycle_leases", (), retention_key=None),
     CollectionSpec(
-        "object_events", (_ix("lk"), _ix("label", "lk"), _ix("asset", "lk"), _ix("object_id", "lk")), retention_key="lk"
+        "object_events",
+        (_ix("lk"), _ix("label", "lk"), _ix("asset", "lk"), _ix("object_id", "lk"), _ix("phase")),
+        retention_key="lk",
     ),
     CollectionSpec("object_log", (_ix("sk"), _ix("seq"))),
     CollectionSpec("snapshots", (_ix("sk"),)),
