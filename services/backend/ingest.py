@@ -234,8 +234,8 @@ def lifecycle_writes(outcome: Outcome, now: datetime) -> Writes:
     """The writes of a lifecycle outcome: each event's newest state (with the whole state a durable lifecycle
     keeps for another instance), each alert raised."""
     writes = Writes()
+    for alert in outcome.alerts:  # before the events: the stays that say "alerted" are written after the alerts
+        writes.extend(alerts.raised_writes(alert, now))
     for event in outcome.stored.values():
         writes.extend(object_events.event_writes(event, now, outcome.saved.get(event.event_id)))
-    for alert in outcome.alerts:
-        writes.extend(alerts.raised_writes(alert, now))
     return writes

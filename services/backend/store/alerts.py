@@ -5,6 +5,8 @@ from __future__ import annotations
 from datetime import datetime
 from typing import Any
 
+from pymongo import UpdateOne
+
 from services.backend.store.database import Db
 from services.backend.store.keys import sort_key
 from services.backend.store.query import Window, one_of, page
@@ -23,10 +25,15 @@ def _doc(alert: Alert) -> dict[str, Any]:
 
 
 def raised_writes(alert: Alert, now: datetime) -> Writes:
-    """A new alert: its state document and a ``raised`` entry on the live stream (both keyed: idempotent)."""
-    state = {**_doc(alert), "_id": alert.id, "open": "yes", "stored_at": now.isoformat()}
+    """A new alert: its state document and a ``raised`` entry on the live stream (both keyed: idempotent).
+
+    The state document is an update (created only if absent), so it is written before the object events of its
+    batch: an instance that dies between the two leaves the alert stored rather than the stay marked alerted
+    without it (the next holder of the object does not raise it again)."""
+    state = {**_doc(alert), "open": "yes", "stored_at": now.isoformat()}
     entry = {**_doc(alert), "_id": f"{alert.id}-raised", "alert_id": alert.id, "change": "raised"}
-    return Writes(inserts=[(ALERTS, state)], streamed=[(ALERT_LOG, entry)])
+    create = UpdateOne({"_id": alert.id}, {"$setOnInsert": state}, upsert=True)
+    return Writes(updates=[(ALERTS, create)], streamed=[(ALERT_LOG, entry)])
 
 
 def to_alert(doc: dict[str, Any]) -> Alert:
