@@ -238,4 +238,6 @@ def lifecycle_writes(outcome: Outcome, now: datetime) -> Writes:
         writes.extend(alerts.raised_writes(alert, now))
     for event in outcome.stored.values():
         writes.extend(object_events.event_writes(event, now, outcome.saved.get(event.event_id)))
+    for asset, state in outcome.asset_states.items():
+        writes.extend(assets.lifecycle_state_writes(asset, state))
     return writes

@@ -132,11 +132,11 @@ class Backend:
         saved = [state for asset, state in object_events.running_states(self.store.db) if owned(asset)]
         states = {
             asset: (Availability(state), {c: StreamState(v) for c, v in streams.items()})
-            for asset, (state, streams) in assets.last_states(self.store.db).items()
+            for asset, (state, streams) in assets.lifecycle_states(self.store.db).items()
             if owned(asset)
         }
         taken = self.lifecycle.resume(saved, states)
-        logger.info("partition %d: %d running events taken over", k, taken)
+        logger.info("partition %d: %d running events and %d assets' states taken over", k, taken, len(states))
         assert self.batcher is not None
         bus = Bus(self.bus_config, service=SERVICE, instance=f"lifecycle-p{k}")
         for topic_filter in PARTITIONED:

@@ -54,9 +54,11 @@ class Outcome:
     """Fixes that became their event's best since the last take (for snapshots)."""
     saved: dict[str, dict[str, Any]] = field(default_factory=dict)
     """The whole state of each running event stored (durable lifecycle): its fields and the object's stays."""
+    asset_states: dict[str, dict[str, Any]] = field(default_factory=dict)
+    """Assets whose availability or streams changed (durable lifecycle): the states their alerts compare with."""
 
     def __bool__(self) -> bool:
-        return bool(self.stored or self.published or self.alerts)
+        return bool(self.stored or self.published or self.alerts or self.asset_states)
 
 
 class Lifecycle:
@@ -79,6 +81,7 @@ class Lifecycle:
         self.active: dict[Key, EventState] = {}
         self.assets: dict[str, Availability] = {}
         self.streams: dict[tuple[str, str], StreamState] = {}
+        self._assets_dirty: set[str] = set()
         self._dirty: dict[str, EventState] = {}
         self._ended: list[ObjectEvent] = []
         self._alerts: list[Alert] = []
@@ -156,6 +159,8 @@ class Lifecycle:
                     )
                 )
             self._alerts += self.limiter.admit(raised, wall)
+            if self.settings.durable:
+                self._assets_dirty.add(status.asset)
 
     def expire(self) -> None:
         """End every event unseen for too long, raise the rate limit's closed groups, forget old presences."""
@@ -184,6 +189,8 @@ class Lifecycle:
         with self._lock:
             dirty, ended, alerts = self._dirty, self._ended, self._alerts
             self._dirty, self._ended, self._alerts = {}, [], []
+            out.asset_states = {asset: self._asset_doc(asset) for asset in sorted(self._assets_dirty)}
+            self._assets_dirty = set()
         later: dict[str, EventState] = {}
         for state in dirty.values():
             if state.best_dirty and state.best_fix is not None:
@@ -213,6 +220,10 @@ class Lifecycle:
         out.alerts = alerts
         return out
 
+    def _asset_doc(self, asset: str) -> dict[str, Any]:
+        streams = {camera: stream.value for (a, camera), stream in self.streams.items() if a == asset}
+        return {"state": self.assets[asset].value, "streams": streams}
+
     def _saved(self, state: EventState) -> dict[str, Any]:
         first = state.first
         with self._lock:
@@ -220,8 +231,8 @@ class Lifecycle:
         return {**state.to_doc(), "stays": stays}
 
     def resume(self, saved: Iterable[dict[str, Any]], assets: AssetStates) -> int:
-        """Go on with events another instance ran (their ``Outcome.saved`` documents) and with its assets' last
-        states (for the offline and stalled alerts); returns how many events were taken over."""
+        """Go on with events another instance ran (their ``Outcome.saved`` documents) and with the asset states its
+        alerts compared with (``Outcome.asset_states``); returns how many events were taken over."""
         wall = self.clock()
         count = 0
         with self._lock:
@@ -251,6 +262,7 @@ class Lifecycle:
             self.presence.forget(lambda k: owned(k[0]))
             for asset in [a for a in self.assets if owned(a)]:
                 del self.assets[asset]
+                self._assets_dirty.discard(asset)
             for key2 in [k for k in self.streams if owned(k[0])]:
                 del self.streams[key2]
         return len(keys)
@@ -270,6 +282,7 @@ class Lifecycle:
         """Put back what a failed write could not store, so the next take tries again."""
         with self._lock:
             self._alerts = outcome.alerts + self._alerts
+            self._assets_dirty |= set(outcome.asset_states)
             active = {s.event_id for s in self.active.values()}
             for event_id, state in outcome.states.items():
                 if event_id in active:

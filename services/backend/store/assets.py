@@ -18,6 +18,7 @@ from shared.contracts.telemetry import Telemetry
 
 ASSETS = "assets"
 ASSET_STATUS = "asset_status"
+ASSET_LIFECYCLE = "asset_lifecycle"
 TELEMETRY = "telemetry"
 SERVICES = "services"
 ASSET_TIMES = frozenset({"status_time", "last_telemetry", "updated_at"})
@@ -103,10 +104,12 @@ def list_services(db: Db) -> list[dict[str, Any]]:
     return [revive_times(d, SERVICE_TIMES) or d for d in db[SERVICES].find({}).sort("_id", 1)]
 
 
-def last_states(db: Db) -> dict[str, tuple[str, dict[str, str]]]:
-    """Each asset's newest availability and its cameras' stream states, as stored."""
-    out: dict[str, tuple[str, dict[str, str]]] = {}
-    for doc in db[ASSETS].find({"state": {"$exists": True}}, {"state": 1, "cameras": 1}):
-        streams = {str(c["camera"]): str(c["stream"]) for c in doc.get("cameras") or () if "stream" in c}
-        out[str(doc["_id"])] = (str(doc["state"]), streams)
-    return out
+def lifecycle_state_writes(asset: str, state: dict[str, Any]) -> Writes:
+    """The availability and stream states the lifecycle's alerts compare an asset's next status with, in the
+    order it received statuses (a partitioned lifecycle's next holder goes on from them)."""
+    return Writes(updates=[(ASSET_LIFECYCLE, UpdateOne({"_id": asset}, {"$set": state}, upsert=True))])
+
+
+def lifecycle_states(db: Db) -> dict[str, tuple[str, dict[str, str]]]:
+    """Every asset's states as :func:`lifecycle_state_writes` stored them."""
+    return {str(d["_id"]): (str(d["state"]), dict(d.get("streams") or {})) for d in db[ASSET_LIFECYCLE].find({})}

@@ -39,12 +39,11 @@ def members(db: Db, now: float) -> list[str]:
 def claim(db: Db, partition: int, member: str, now: float, ttl_s: float) -> bool:
     """Take the partition's lease when it is free, expired or ``member``'s already; whether ``member`` holds it."""
     key = partition_key(partition)
-    taken = db[LEASES].update_one(
-        {"_id": key, "$or": [{"expires": {"$lt": now}}, {"owner": member}]},
-        {"$set": {"owner": member, "expires": now + ttl_s}},
-    )
-    if taken.matched_count:
-        return True
+    claimed = {"$set": {"owner": member, "expires": now + ttl_s}}
+    # two updates, not one with ``$or``: nx-27017 drops the ``_id`` condition beside an ``$or``
+    for condition in ({"owner": member}, {"expires": {"$lt": now}}):
+        if db[LEASES].update_one({"_id": key, **condition}, claimed).matched_count:
+            return True
     try:
         db[LEASES].insert_one({"_id": key, "owner": member, "expires": now + ttl_s})
     except DuplicateKeyError:

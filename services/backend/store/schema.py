@@ -52,6 +52,7 @@ SPECS: tuple[CollectionSpec, ...] = (
     CollectionSpec("tokens", (_ix("token_id"), _ix("user"), _ix("expires_key")), retention_key=None),
     CollectionSpec("counters", (), retention_key=None),
     CollectionSpec("lifecycle_leases", (), retention_key=None),
+    CollectionSpec("asset_lifecycle", (), retention_key=None),
     CollectionSpec(
         "object_events",
         (_ix("lk"), _ix("label", "lk"), _ix("asset", "lk"), _ix("object_id", "lk"), _ix("phase")),
