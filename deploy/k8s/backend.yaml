@@ -98,6 +98,11 @@ spec:
             - name: INUS_BACKEND_INSTANCE
               valueFrom:
                 fieldRef: {fieldPath: metadata.name}
+            # The object lifecycle (events, zone presence, alerts) runs in partitions by asset, leased among the
+            # replicas; a dead replica's partitions pass to the others with their state (docs/scaling.md).
+            # At least the replica count.
+            - name: INUS_BACKEND_LIFECYCLE_PARTITIONS
+              value: "4"
             - name: INUS_BACKEND_HOST
               value: 0.0.0.0
             - name: INUS_BACKEND_PORT
