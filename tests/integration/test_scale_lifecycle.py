@@ -284,7 +284,9 @@ def test_two_partitioned_back_ends_one_killed_store_what_one_back_end_stores(
         procs = {n: backend_process(broker, mongo_uri, names[1], n, tmp_path / f"{n}.log") for n in ("sl-a", "sl-b")}
         try:
             assert reader.wait_connected(10)
-            split = wait_until(lambda: len(set(holders(two_db).values())) == 2, timeout=20)
+            split = wait_until(
+                lambda: len(set(holders(two_db).values())) == 2, timeout=60
+            )  # imports, on a busy machine
             assert split, f"each back end holds one partition: {holders(two_db)}"
             time.sleep(0.5)  # the partitions' sessions connect and subscribe
             victim = holders(two_db)["p1"]

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 from collections.abc import Iterator
 from datetime import datetime
 from typing import Any
@@ -25,7 +26,9 @@ def event_writes(message: ObjectEvent, now: datetime, state: dict[str, Any] | No
     and the change (new, update or end) is appended to the ``object_log`` live-stream channel.
 
     ``state`` (a durable lifecycle's whole state of a running event) is kept in the document's ``state``
-    field, for the instance that takes the object over; an ended event drops it.
+    field, for the instance that takes the object over; an ended event drops it. It is stored as JSON text:
+    nx-27017 keeps 15 significant digits of a number, and the next holder must go on from the same floats
+    (a speed computed from rounded positions differs in its last digits).
     """
     doc = message.model_dump(mode="json")
     entry = {**doc, "_id": message.id, "sk": sort_key(message.last_seen, message.id), "stored_at": now.isoformat()}
@@ -33,7 +36,7 @@ def event_writes(message: ObjectEvent, now: datetime, state: dict[str, Any] | No
     doc["stored_at"] = now.isoformat()
     update: dict[str, Any] = {"$set": doc}
     if state is not None:
-        doc["state"] = state
+        doc["state"] = json.dumps(state, separators=(",", ":"))
     elif message.phase.value not in RUNNING:
         update["$unset"] = {"state": ""}
     return Writes(
@@ -46,7 +49,7 @@ def running_states(db: Db) -> Iterator[tuple[str, dict[str, Any]]]:
     """The stored whole state of every running event (durable lifecycle), with its asset."""
     where = {"phase": {"$in": list(RUNNING)}, "state": {"$exists": True}}
     for doc in db[OBJECT_EVENTS].find(where, {"asset": 1, "state": 1}):
-        yield str(doc["asset"]), doc["state"]
+        yield str(doc["asset"]), json.loads(doc["state"])
 
 
 def to_event(doc: dict[str, Any]) -> ObjectEvent:
