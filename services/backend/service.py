@@ -25,7 +25,6 @@ from services.backend.store import assets, object_events, service_status
 from services.backend.store.database import Store
 from services.backend.sweeper import Periodic, apply_retention, expire_commands
 from shared.bus import Bus, BusSettings
-from shared.contracts.assets import Availability, StreamState
 from shared.contracts.topics import Filters
 
 logger = logging.getLogger(__name__)
@@ -130,11 +129,7 @@ class Backend:
         """Partition ``k`` is this instance's: go on with its running events from the store, then consume it."""
         owned = self._owned(k)
         saved = [state for asset, state in object_events.running_states(self.store.db) if owned(asset)]
-        states = {
-            asset: (Availability(state), {c: StreamState(v) for c, v in streams.items()})
-            for asset, (state, streams) in assets.lifecycle_states(self.store.db).items()
-            if owned(asset)
-        }
+        states = {asset: doc for asset, doc in assets.lifecycle_states(self.store.db).items() if owned(asset)}
         taken = self.lifecycle.resume(saved, states)
         logger.info("partition %d: %d running events and %d assets' states taken over", k, taken, len(states))
         assert self.batcher is not None

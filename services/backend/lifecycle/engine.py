@@ -13,16 +13,16 @@ from services.backend.lifecycle.presence import Presence
 from services.backend.lifecycle.ratelimit import RuleLimiter
 from services.backend.lifecycle.rules import ZoneRule, alert_id, evaluate
 from services.backend.lifecycle.state import EventState
-from shared.contracts.assets import AssetStatus, Availability, StreamState
+from shared.contracts.assets import AssetStatus, Availability, CameraInfo, StreamState
 from shared.contracts.events import Alert, AlertKind, EventPhase, ObjectEvent, Severity
 from shared.contracts.localization import FixSource, LocalizedObject
+from shared.contracts.recordings import RecordingState
 
 logger = logging.getLogger(__name__)
 
 Key = tuple[str, str, str]
-AssetStates = dict[str, tuple[Availability, dict[str, StreamState]]]
-"""Each asset's availability and its cameras' stream states."""
 STOPPED = frozenset({StreamState.STALLED, StreamState.FAILED})
+NOT_RECORDING = frozenset({RecordingState.DISK_LOW, RecordingState.ERROR})
 
 
 @dataclass(frozen=True, slots=True)
@@ -81,6 +81,7 @@ class Lifecycle:
         self.active: dict[Key, EventState] = {}
         self.assets: dict[str, Availability] = {}
         self.streams: dict[tuple[str, str], StreamState] = {}
+        self.recordings: dict[tuple[str, str], RecordingState | None] = {}
         self._assets_dirty: set[str] = set()
         self._dirty: dict[str, EventState] = {}
         self._ended: list[ObjectEvent] = []
@@ -146,6 +147,10 @@ class Lifecycle:
                             asset=status.asset,
                         )
                     )
+                seen, recorded = key in self.recordings, self.recordings.get(key)
+                self.recordings[key] = camera.recording
+                if camera.recording in NOT_RECORDING and seen and recorded not in NOT_RECORDING:
+                    raised.append(_recording_stopped(status, camera))
             if before is Availability.ONLINE and status.state is Availability.OFFLINE:
                 reason = f": {status.reason}" if status.reason else ""
                 raised.append(
@@ -221,8 +226,10 @@ class Lifecycle:
         return out
 
     def _asset_doc(self, asset: str) -> dict[str, Any]:
+        """What the asset's next status is compared with: availability, and per camera stream and recording."""
         streams = {camera: stream.value for (a, camera), stream in self.streams.items() if a == asset}
-        return {"state": self.assets[asset].value, "streams": streams}
+        recordings = {c: None if r is None else r.value for (a, c), r in self.recordings.items() if a == asset}
+        return {"state": self.assets[asset].value, "streams": streams, "recordings": recordings}
 
     def _saved(self, state: EventState) -> dict[str, Any]:
         first = state.first
@@ -230,7 +237,7 @@ class Lifecycle:
             stays = self.presence.export((first.asset, first.camera, first.object_id))
         return {**state.to_doc(), "stays": stays}
 
-    def resume(self, saved: Iterable[dict[str, Any]], assets: AssetStates) -> int:
+    def resume(self, saved: Iterable[dict[str, Any]], assets: dict[str, dict[str, Any]]) -> int:
         """Go on with events another instance ran (their ``Outcome.saved`` documents) and with the asset states its
         alerts compared with (``Outcome.asset_states``); returns how many events were taken over."""
         wall = self.clock()
@@ -245,10 +252,13 @@ class Lifecycle:
                 self.active[key] = state
                 self.presence.restore(key, doc.get("stays", {}), wall)
                 count += 1
-            for asset, (availability, streams) in assets.items():
-                self.assets.setdefault(asset, availability)
-                for camera, stream in streams.items():
-                    self.streams.setdefault((asset, camera), stream)
+            for asset, doc in assets.items():
+                self.assets.setdefault(asset, Availability(doc["state"]))
+                for camera, stream in doc.get("streams", {}).items():
+                    self.streams.setdefault((asset, camera), StreamState(stream))
+                for camera, recording in doc.get("recordings", {}).items():
+                    known = None if recording is None else RecordingState(recording)
+                    self.recordings.setdefault((asset, camera), known)
         return count
 
     def forget(self, owned: Callable[[str], bool]) -> int:
@@ -265,6 +275,8 @@ class Lifecycle:
                 self._assets_dirty.discard(asset)
             for key2 in [k for k in self.streams if owned(k[0])]:
                 del self.streams[key2]
+            for key2 in [k for k in self.recordings if owned(k[0])]:
+                del self.recordings[key2]
         return len(keys)
 
     def committed(self, outcome: Outcome) -> None:
@@ -290,3 +302,17 @@ class Lifecycle:
                     state.best_dirty = state.best_dirty or event_id in outcome.best
             ends = [m for m in outcome.stored.values() if m.phase is EventPhase.END]
             self._ended = ends + self._ended
+
+
+def _recording_stopped(status: AssetStatus, camera: CameraInfo) -> Alert:
+    """The alert of a camera whose recording stopped (disk low, a write error); live video goes on."""
+    state = camera.recording.value.replace("_", " ") if camera.recording is not None else "stopped"
+    detail = f": {camera.recording_detail}" if camera.recording_detail else ""
+    return Alert(
+        id=alert_id(AlertKind.RECORDING_STOPPED, status.asset, camera.camera, status.id),
+        kind=AlertKind.RECORDING_STOPPED,
+        severity=Severity.WARNING,
+        message=f"recording of {status.asset}/{camera.camera} stopped ({state}){detail}"[:500],
+        raised_at=status.timestamp,
+        asset=status.asset,
+    )

@@ -110,6 +110,6 @@ def lifecycle_state_writes(asset: str, state: dict[str, Any]) -> Writes:
     return Writes(updates=[(ASSET_LIFECYCLE, UpdateOne({"_id": asset}, {"$set": state}, upsert=True))])
 
 
-def lifecycle_states(db: Db) -> dict[str, tuple[str, dict[str, str]]]:
-    """Every asset's states as :func:`lifecycle_state_writes` stored them."""
-    return {str(d["_id"]): (str(d["state"]), dict(d.get("streams") or {})) for d in db[ASSET_LIFECYCLE].find({})}
+def lifecycle_states(db: Db) -> dict[str, dict[str, Any]]:
+    """Every asset's states as :func:`lifecycle_state_writes` stored them, by asset."""
+    return {str(d["_id"]): {k: v for k, v in d.items() if k != "_id"} for d in db[ASSET_LIFECYCLE].find({})}

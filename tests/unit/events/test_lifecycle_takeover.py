@@ -6,8 +6,10 @@ from __future__ import annotations
 import json
 
 from services.backend.lifecycle.engine import Lifecycle, LifecycleSettings, Outcome
+from shared.contracts.assets import AssetKind, AssetStatus, Availability, CameraInfo, StreamState
 from shared.contracts.events import AlertKind, EventPhase
 from shared.contracts.localization import LocalizedObject
+from shared.contracts.recordings import RecordingState
 from tests.unit.events.test_lifecycle import Clock, fix, zone
 
 INSIDE = 23.6420
@@ -80,3 +82,22 @@ def test_forget_drops_only_the_assets_given_away_and_an_end_drops_the_state() ->
     assert [m.phase for m in ended.stored.values()] == [EventPhase.END] and not ended.saved
     run(life, clock, fixes(range(100, 101)))
     assert life.forget(lambda asset: asset == "uav1") == 1 and not life.active
+
+
+def status(stream: StreamState, recording: RecordingState, state: Availability = Availability.ONLINE) -> AssetStatus:
+    camera = CameraInfo(camera="rgb", width=640, height=480, stream=stream, recording=recording)
+    return AssetStatus(asset="uav1", kind=AssetKind.UAV, state=state, cameras=[camera])
+
+
+def test_asset_states_pass_to_the_next_holder_in_the_order_the_statuses_came() -> None:
+    clock = Clock()
+    first = lifecycle(clock)
+    first.asset_status(status(StreamState.OK, RecordingState.RECORDING))
+    saved = first.take().asset_states
+    assert saved == {"uav1": {"state": "online", "streams": {"rgb": "ok"}, "recordings": {"rgb": "recording"}}}
+    assert not first.take().asset_states, "stored once per change"
+    second = lifecycle(clock)
+    second.resume([], json.loads(json.dumps(saved)))
+    second.asset_status(status(StreamState.STALLED, RecordingState.DISK_LOW, Availability.OFFLINE))
+    kinds = {a.kind for a in second.take().alerts}
+    assert kinds == {AlertKind.STREAM_STALLED, AlertKind.RECORDING_STOPPED, AlertKind.ASSET_OFFLINE}, kinds
