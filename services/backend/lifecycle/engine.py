@@ -244,7 +244,11 @@ class Lifecycle:
         count = 0
         with self._lock:
             for doc in saved:
-                state = EventState.from_doc(doc, wall)
+                try:
+                    state = EventState.from_doc(doc, wall)
+                except (KeyError, TypeError, ValueError) as exc:  # a document no instance of this version wrote
+                    logger.error("event state %s cannot be taken over, left: %s", doc.get("event_id"), exc)
+                    continue
                 key = (state.first.asset, state.first.camera, state.last.object_id)
                 current = self.active.get(key)
                 if current is not None and current.event_id != state.event_id:

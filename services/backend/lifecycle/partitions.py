@@ -66,10 +66,6 @@ class Partitions:
         self._stopping = threading.Event()
         self._thread = threading.Thread(target=self._run, name="backend-partitions", daemon=True)
 
-    def owns(self, asset: str) -> bool:
-        """Whether this instance holds the partition of ``asset`` now."""
-        return partition_of(asset, self.count) in self.held
-
     def start(self) -> Partitions:
         """Take this instance's share at once (when the database answers), then keep it on a thread."""
         try:
@@ -98,6 +94,9 @@ class Partitions:
                 self.tick()
             except PyMongoError as exc:
                 logger.warning("partition leases not renewed: %s", exc)
+                self._fence()
+            except Exception:  # the thread must go on: a partition nobody renews passes to another instance
+                logger.exception("partition round failed")
                 self._fence()
 
     def _fence(self) -> None:
@@ -134,7 +133,7 @@ class Partitions:
     def _take(self, k: int) -> None:
         try:
             self.gain(k)
-        except PyMongoError:
+        except Exception:
             leases.release(self.db, k, self.member)
             raise
         self.held.add(k)
