@@ -18,6 +18,7 @@ from shared.contracts.telemetry import Telemetry
 
 ASSETS = "assets"
 ASSET_STATUS = "asset_status"
+ASSET_LIFECYCLE = "asset_lifecycle"
 TELEMETRY = "telemetry"
 SERVICES = "services"
 ASSET_TIMES = frozenset({"status_time", "last_telemetry", "updated_at"})
@@ -101,3 +102,14 @@ def telemetry_page(db: Db, *, asset: str, window: Window, limit: int) -> tuple[l
 def list_services(db: Db) -> list[dict[str, Any]]:
     """Every service instance's latest availability."""
     return [revive_times(d, SERVICE_TIMES) or d for d in db[SERVICES].find({}).sort("_id", 1)]
+
+
+def lifecycle_state_writes(asset: str, state: dict[str, Any]) -> Writes:
+    """The availability and stream states the lifecycle's alerts compare an asset's next status with, in the
+    order it received statuses (a partitioned lifecycle's next holder goes on from them)."""
+    return Writes(updates=[(ASSET_LIFECYCLE, UpdateOne({"_id": asset}, {"$set": state}, upsert=True))])
+
+
+def lifecycle_states(db: Db) -> dict[str, dict[str, Any]]:
+    """Every asset's states as :func:`lifecycle_state_writes` stored them, by asset."""
+    return {str(d["_id"]): {k: v for k, v in d.items() if k != "_id"} for d in db[ASSET_LIFECYCLE].find({})}
