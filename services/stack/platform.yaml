@@ -92,6 +92,7 @@ services:
         compose: '["/data/basemaps"]'
         k8s: '["/data/basemaps"]'
       INUS_BACKEND_INSTANCE: {k8s: "{field:metadata.name}", why: "two replicas; Compose and the stack run one"}
+      INUS_BACKEND_LIFECYCLE_PARTITIONS: {k8s: "4", why: "the two replicas share four lifecycle partitions (docs/scaling.md); one back end needs none"}
       INUS_BACKEND_TRUST_FORWARDED_FOR: {k8s: "true", why: "behind the cluster's load balancer"}
       INUS_MQTT_SESSION_EXPIRY_S: {k8s: "300", why: "a restarted replica resumes its session (default elsewhere)"}
 
