@@ -103,6 +103,8 @@ class Bus:
         }
         self._generation = 0
         self._connected = threading.Event()
+        self._live = False
+        """Whether this connection has taken its subscriptions (under ``_lock``): a new one is then sent at once."""
         self._subscribed = threading.Event()
         """Set while every subscription sent on this connection has its SUBACK."""
         self._awaiting_suback: set[int] = set()
@@ -192,6 +194,8 @@ class Bus:
         for sub in self._subs:
             if sub.lane is not self._reliable:
                 sub.lane.stop(timeout)
+        with self._lock:
+            self._live = False
         self._connected.clear()
 
     def __enter__(self) -> Bus:
@@ -278,7 +282,8 @@ class Bus:
         with self._lock:
             self._subs.append(sub)
             self._route_cache.clear()
-        if self.connected:
+            live = self._live  # else the connection's own subscribing, still to come, takes this one too
+        if live:
             self._send_subscribe(self._client, [(target, SubscribeOptions(qos=sub.qos, retainHandling=1))])
 
     def _send_subscribe(self, client: mqtt.Client, requests: list[tuple[str, SubscribeOptions]]) -> None:
@@ -299,9 +304,9 @@ class Bus:
             logger.warning("%s: broker refused the connection: %s", self.service, reason)
             return
         self._generation += 1
-        with self._lock:
+        with self._lock:  # one step: a subscription added after it is sent by _add_subscription, one before by us
             subs = list(self._subs)
-        with self._lock:
+            self._live = True
             self._awaiting_suback.clear()
             self._subscribed.set()
         if subs:  # also when the session is present: Mosquitto 2.0 does not restore $share ones after a restart
@@ -325,6 +330,8 @@ class Bus:
                 self._subscribed.set()
 
     def _on_disconnect(self, _c: mqtt.Client, _u: Any, _f: Any, reason: Any, _p: Any) -> None:
+        with self._lock:
+            self._live = False
         self._connected.clear()
         if not self._stopping.is_set():
             self.last_error = f"disconnected: {reason}"

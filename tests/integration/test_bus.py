@@ -433,3 +433,22 @@ def test_a_deferred_sink_acknowledges_only_when_it_says_so(make_bus: BusFactory)
     for _delivery, ack in held:
         ack()
     assert wait_until(lambda: sub.stats()["handled"] == 3)
+
+
+def test_a_subscription_made_while_the_bus_connects_is_never_lost(service_bus_settings: BusSettings) -> None:
+    """``with Bus(...) as bus: bus.subscribe(...)`` (how services start) races the connection's own subscribing:
+    each of many starts must still receive what is published after ``wait_connected``."""
+    publisher = Bus(service_bus_settings, service="tester", instance="race-pub", persistent=False).start()
+    try:
+        assert publisher.wait_connected(10), publisher.last_error
+        for attempt in range(40):
+            got = Collector()
+            with Bus(service_bus_settings, service="tester", instance=f"race{attempt}", persistent=False) as bus:
+                bus.subscribe(topics.Filters.ASSET_STATUS, got)
+                time.sleep((attempt % 10) * 0.0005)  # the next one lands before, during or after the CONNACK
+                bus.subscribe(topics.Filters.TELEMETRY, got)
+                assert bus.wait_connected(10), bus.last_error
+                publisher.publish(topics.telemetry(f"race{attempt}"), telemetry(f"race{attempt}"))
+                assert wait_until(lambda got=got: len(got) >= 1, timeout=5), f"start {attempt}: nothing came"
+    finally:
+        publisher.stop()
