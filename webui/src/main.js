@@ -63,7 +63,7 @@ async function main() {
       events.select(id, false);
       workspace.inspector.object(id);
     },
-    reveal: (id) => objects.reveal(id),
+    reveal: (id, at) => objects.reveal(id, at),
   });
   /** Centre on an asset and show its popup (position, range rings). */
   const showAsset = (name) => {

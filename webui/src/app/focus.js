@@ -3,7 +3,7 @@
 export class MapFocus {
   /**
    * `view`: the MapView; `state`: the store; `onObject(id)`: an object was focused (select it in lists);
-   * `reveal(id)`: show that object's own marker where a cluster holds it.
+   * `reveal(id, at)`: show that object's own marker where a cluster holds it, the map centred on `at` again.
    */
   constructor(view, state, { onObject, reveal }) {
     this.view = view;
@@ -20,8 +20,9 @@ export class MapFocus {
   object(id) {
     const o = this.state.getObject(id);
     if (!o) return;
-    this.view.focus(o.fix.position.lat, o.fix.position.lon);
-    this.reveal(id);
+    const at = [o.fix.position.lat, o.fix.position.lon];
+    this.view.focus(...at);
+    this.reveal(id, at); // back to that same point once the cluster is open: a newer fix may have moved the marker
     this.onObject(id);
   }
 

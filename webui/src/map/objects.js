@@ -51,11 +51,11 @@ export class ObjectLayer {
     state.on("object-removed", (o) => this.remove(o.id));
   }
 
-  /** Make object `id`'s own marker visible (zoom in or spread its cluster when it is inside one), centred. */
-  reveal(id) {
+  /** Make object `id`'s own marker visible (zoom in or spread its cluster when it is inside one), centred on `at`. */
+  reveal(id, at) {
     const e = this.byId.get(id);
     if (!e || !this.view.map.hasLayer(this.cluster)) return;
-    this.cluster.zoomToShowLayer(e.marker, () => this.view.map.panTo(e.marker.getLatLng(), { animate: false }));
+    this.cluster.zoomToShowLayer(e.marker, () => this.view.map.panTo(at, { animate: false }));
   }
 
   update(o) {
