@@ -77,7 +77,7 @@ async function main() {
   const objects = new ObjectLayer(view, state, (id) => focus.object(id));
   const obstacles = new ObstacleLayer(view, state);
   const zones = new ZoneLayer(view, api, state, (text) => toast.show(text));
-  const events = new EventList($("events"), state, new Snapshots(api), (id) => focus.object(id),
+  const events = new EventList($("events"), state, new Snapshots(api), (id, at) => focus.object(id, at),
     (id) => replay.replayObject(id));
   new AssetList($("assets"), state, {
     onFocus: showAsset,

@@ -17,10 +17,11 @@ export class MapFocus {
     if (a && a.telemetry) this.view.focus(a.telemetry.position.lat, a.telemetry.position.lon, 16);
   }
 
-  object(id) {
+  /** Centre on object `id`: at `shown` (what the clicked row shows) when given, else at its newest fix. */
+  object(id, shown = null) {
     const o = this.state.getObject(id);
     if (!o) return;
-    const at = [o.fix.position.lat, o.fix.position.lon];
+    const at = shown || [o.fix.position.lat, o.fix.position.lon];
     this.view.focus(...at);
     this.reveal(id, at); // back to that same point once the cluster is open: a newer fix may have moved the marker
     this.onObject(id);

@@ -24,7 +24,10 @@ export function duration(dt) {
 }
 
 export class EventList {
-  /** `onFocus(id)`: a row was clicked; `onReplay(id)`: its Replay button was (shown once `showReplay(true)`). */
+  /**
+   * `onFocus(id, at)`: a row was clicked, `at` the [lat, lon] it shows (a newer fix may not be drawn yet);
+   * `onReplay(id)`: its Replay button was (shown once `showReplay(true)`).
+   */
   constructor(root, state, snapshots, onFocus, onReplay) {
     this.state = state;
     this.snapshots = snapshots;
@@ -185,7 +188,7 @@ export class EventList {
       r.li.classList.add("selected");
       r.li.scrollIntoView({ block: "nearest" });
     }
-    if (focus) this.onFocus(id);
+    if (focus) this.onFocus(id, r ? shownAt(r) : null);
   }
 
   /** Move the selection by `delta` rows (keyboard j/k). */
@@ -198,7 +201,7 @@ export class EventList {
   }
 
   focusSelected() {
-    if (this.selected) this.onFocus(this.selected);
+    if (this.selected) this.onFocus(this.selected, this.rows.has(this.selected) ? shownAt(this.rows.get(this.selected)) : null);
   }
 
   /** Show the rows' Replay buttons (the back end records and serves clips). */
@@ -210,4 +213,9 @@ export class EventList {
   focusFilter() {
     this.classSel.focus();
   }
+}
+
+/** The [lat, lon] a row shows. */
+function shownAt(r) {
+  return [Number(r.pos.dataset.lat), Number(r.pos.dataset.lon)];
 }
