@@ -197,7 +197,7 @@ def test_an_event_clicked_centres_the_map_on_it_and_shows_its_snapshot(stack: St
     assert page.locator(".inspect-popup").is_visible()
     centre = position_at(page, *map_centre(page))
     gap_m = min(GEOD.inv(lon, lat, centre[1], centre[0])[2] for lat, lon in (before, after))
-    assert gap_m < 3, (centre, before, after)
+    assert gap_m < 8, (centre, before, after)  # a few pixels at this zoom: the map moved from 20 km away
     # and that position is the back end's object: beside one of its fixes (within its error and its motion)
     fixes = stack.api(f"/api/v1/events?object_id={ident}&limit=100")["items"]
     assert fixes, ident

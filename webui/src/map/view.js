@@ -31,6 +31,9 @@ export class MapView {
     const center = settings.get("mapCenter");
     this.map.setView(center || [0, 0], center ? settings.get("mapZoom") : 2);
     this.hasView = Boolean(center);
+    // the panes around the map change size (the replay bar appears under the video): Leaflet must know, or its
+    // centre is no longer the middle of what the officer sees
+    new ResizeObserver(() => this.map.invalidateSize()).observe(container);
     this.attribution = new TextAttribution();
     this.attribution.addTo(this.map);
     L.control.scale({ imperial: false, position: "bottomleft" }).addTo(this.map);
